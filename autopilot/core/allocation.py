@@ -1,0 +1,57 @@
+"""Thruster allocation (eq. 8 and 13): the earth-frame heave force to the two vertical thrusters' volts."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from autopilot.core.ops import SCALAR, Ops
+
+#: Below this cos φ cos ϑ the vehicle is too tilted for heave control; allocation stops dividing by J.
+J_MIN = 0.5
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """u = K⁻¹ T⁺ J⁻¹ τ* (eq. 13), T⁺ = Tᵀ/(T Tᵀ) the pseudo-inverse of the 1×2 configuration T.
+
+    Eq. (13) writes Jᵀ: for a rotation Jᵀ = J⁻¹; for the scalar J = cos φ cos ϑ of the depth axis we
+    use J⁻¹, which is the same to second order in the angles and exact for the force balance.
+    """
+
+    k: float  # N/V
+    t1: float
+    t2: float
+    vmax: float
+
+    @classmethod
+    def from_params(cls, params: dict[str, float] | Any) -> Allocation:
+        return cls(params["THR_K"], params["THR_T1"], params["THR_T2"], params["THR_VMAX"])
+
+    def volts(self, tau: Any, roll: Any = 0.0, pitch: Any = 0.0, ops: Ops = SCALAR) -> tuple[Any, Any, Any, Any]:
+        """Return (v1, v2, τ achieved after saturation, saturation direction −1/0/+1)."""
+        if ops is SCALAR:
+            j = math.cos(roll) * math.cos(pitch)
+        else:
+            import numpy as np
+
+            j = np.cos(roll) * np.cos(pitch)
+        j = ops.maximum(j, J_MIN)
+        tt = self.t1 * self.t1 + self.t2 * self.t2
+        body = tau / j
+        v1 = ops.clip(self.t1 * body / (self.k * tt), -self.vmax, self.vmax)
+        v2 = ops.clip(self.t2 * body / (self.k * tt), -self.vmax, self.vmax)
+        achieved = j * self.k * (self.t1 * v1 + self.t2 * v2)
+        diff = tau - achieved
+        tol = 1e-9 * (1.0 + abs(tau))
+        sat = ops.where(diff > tol, 1.0, ops.where(diff < -tol, -1.0, 0.0))
+        return v1, v2, achieved, sat
+
+    def force_of(self, v1: float, v2: float) -> float:
+        """Body heave force of given thruster volts: τ = T K u (eq. 8)."""
+        return self.k * (self.t1 * v1 + self.t2 * v2)
+
+    @property
+    def force_max(self) -> float:
+        return self.k * (abs(self.t1) + abs(self.t2)) * self.vmax

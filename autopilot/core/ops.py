@@ -1,0 +1,62 @@
+"""Elementwise operations for code that runs on floats (one vehicle) or numpy arrays (a batch).
+
+The controller and the plant are written once, in arithmetic plus these few functions, so that the
+autopilot runs them on Python floats (fast for one vehicle, no small-array overhead) and the batch
+simulator runs the very same code on arrays of N vehicles.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+
+class ScalarOps:
+    """Python floats: builtins only (a numpy call on a scalar costs ~1 µs, the tick budget is ~5 µs)."""
+
+    @staticmethod
+    def where(cond: Any, a: Any, b: Any) -> Any:
+        return a if cond else b
+
+    @staticmethod
+    def clip(x: Any, lo: Any, hi: Any) -> Any:
+        return lo if x < lo else hi if x > hi else x
+
+    @staticmethod
+    def maximum(a: Any, b: Any) -> Any:
+        return a if a > b else b
+
+    @staticmethod
+    def minimum(a: Any, b: Any) -> Any:
+        return a if a < b else b
+
+    @staticmethod
+    def isfinite(x: Any) -> Any:
+        return math.isfinite(x)
+
+    @staticmethod
+    def zeros_like(x: Any) -> Any:
+        return 0.0
+
+    @staticmethod
+    def sign(x: Any) -> Any:
+        return 1.0 if x > 0 else -1.0 if x < 0 else 0.0
+
+
+class ArrayOps:
+    """numpy arrays of equal shape (one element per simulated vehicle)."""
+
+    where = staticmethod(np.where)
+    clip = staticmethod(np.clip)
+    maximum = staticmethod(np.maximum)
+    minimum = staticmethod(np.minimum)
+    isfinite = staticmethod(np.isfinite)
+    zeros_like = staticmethod(np.zeros_like)
+    sign = staticmethod(np.sign)
+
+
+Ops = ScalarOps | ArrayOps
+SCALAR = ScalarOps()
+ARRAY = ArrayOps()
