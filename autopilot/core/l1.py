@@ -80,13 +80,22 @@ class L1Design:
         return float(self.b @ self.p_matrix @ self.b)
 
     def discretize(self, dt: float) -> Discrete:
-        """Exact ZOH discretization of the predictor and of C(s) at sample time ``dt``."""
+        """Sampled-data predictor and C(s) coefficients at sample time ``dt``.
+
+        The plant receives u_m = −k_mᵀη held over the sample (ZOH), so the predictor is the exact
+        ZOH discretization of the *plant* A, b with the same held feedback on its own state:
+        η̂⁺ = (Φ − Γ_b k_mᵀ) η̂ + Γ_b v, Φ = e^{A dt}, Γ_b = ∫₀^dt e^{A s} ds b. With the estimates equal
+        to the truth it then reproduces the sampled plant exactly; its poles are the sampled-data
+        image of A_m (→ e^{A_m dt} as dt → 0).
+        """
         n = 2
+        a = self.a_m + np.outer(self.b, self.k_m)  # the nominal plant A = A_m + b k_mᵀ
         big = np.zeros((n + 1, n + 1))
-        big[:n, :n] = self.a_m * dt
+        big[:n, :n] = a * dt
         big[:n, n] = self.b * dt
         e = scipy.linalg.expm(big)
-        ad, bd = e[:n, :n], e[:n, n]
+        phi, bd = e[:n, :n], e[:n, n]
+        ad = phi - np.outer(bd, self.k_m)
         return Discrete(dt=dt, ad=tuple(map(float, ad.ravel())), bd=(float(bd[0]), float(bd[1])),
                         p=(float(self.p[0]), float(self.p[1])), pbd=float(self.p @ bd),
                         a_filter=math.exp(-self.omega_c * dt))
@@ -97,8 +106,8 @@ class Discrete:
     """Per-sample-time coefficients, as plain floats for the per-tick arithmetic."""
 
     dt: float
-    ad: tuple[float, ...]  # row-major 2×2 e^{A_m dt}
-    bd: tuple[float, float]  # ∫ e^{A_m s} ds b
+    ad: tuple[float, ...]  # row-major 2×2 Φ − Γ_b k_mᵀ (sampled-data A_m)
+    bd: tuple[float, float]  # Γ_b = ∫ e^{A s} ds b
     p: tuple[float, float]  # P b
     pbd: float  # (P b)ᵀ Bd
     a_filter: float  # e^{−ω_c dt}, pole of the discretized C(s)
@@ -163,26 +172,41 @@ class L1Adaptive:
         self.v_prev = zero
         self.eta_l = zero
         self.initialized = False
+        self._fresh = False
 
     def start(self, z: Any, w: Any) -> None:
         """Start the predictor on the measured state (η̃(0) = 0)."""
         self.z_hat = z
         self.w_hat = w
         self.initialized = True
+        self._fresh = True
 
     def update(self, z: Any, w: Any, r: Any) -> Any:
         """One tick: adapt on the measured state η = (z, w), then return u_a for reference r (eq. 13)."""
+        d, des = self.disc, self.design
+        n = self.ops.maximum(abs(z), abs(w))
         if not self.initialized:
             self.start(z, w)
+        if self._fresh:
+            # The predictor was just placed on the measurement: nothing to propagate or adapt yet.
+            self._fresh = False
+            self.eta_l = self.theta * n + self.sigma
+        else:
+            self.eta_l = self._adapt(z, w, n)
+        eta_l = self.eta_l
+        a = d.a_filter
+        self.u_a = a * self.u_a + (1.0 - a) * (des.k_g * r - eta_l)
+        return self.u_a
+
+    def _adapt(self, z: Any, w: Any, n: Any) -> Any:
+        """Propagate the predictor over the last interval and update θ̂, σ̂ (steps 3–4)."""
         d, des, ops = self.disc, self.design, self.ops
         a11, a12, a21, a22 = d.ad
         b1, b2 = d.bd
         p1, p2 = d.p
-        # Predictor free propagation over the last interval with last tick's input.
         v = self.v_prev
         q1 = a11 * self.z_hat + a12 * self.w_hat + b1 * v
         q2 = a21 * self.z_hat + a22 * self.w_hat + b2 * v
-        n = ops.maximum(abs(z), abs(w))
         n2 = 1.0 + n * n
         g = d.dt * des.gamma * n2
         eta_l0 = self.theta * n + self.sigma
@@ -200,10 +224,7 @@ class L1Adaptive:
         used = eta_l if des.method == IMPLICIT else eta_l0
         self.z_hat = q1 + b1 * used
         self.w_hat = q2 + b2 * used
-        self.eta_l = eta_l
-        a = d.a_filter
-        self.u_a = a * self.u_a + (1.0 - a) * (des.k_g * r - eta_l)
-        return self.u_a
+        return eta_l
 
     def u_m(self, z: Any, w: Any) -> Any:
         """u_m = −k_mᵀ η (eq. 13)."""

@@ -192,7 +192,8 @@ def validate_set(values: Mapping[str, float]) -> list[ParamError]:
         errors.append(ParamError("L1_WC", f"{values['L1_WC']:g} rad/s is above half the Nyquist frequency "
                                  f"({0.5 * nyquist:.1f} rad/s) of a {rate:g} Hz loop"))
     if values["L1_WN"] > 0.25 * nyquist:
-        errors.append(ParamError("L1_WN", f"desired dynamics {values['L1_WN']:g} rad/s too fast for a {rate:g} Hz loop"))
+        errors.append(ParamError("L1_WN", f"desired dynamics {values['L1_WN']:g} rad/s too fast "
+                                 f"for a {rate:g} Hz loop"))
     if 2.0 * math.pi * values["PID_D_FC"] > 0.5 * nyquist:
         errors.append(ParamError("PID_D_FC", f"derivative filter {values['PID_D_FC']:g} Hz is above a quarter "
                                  f"of the {rate:g} Hz loop rate"))
@@ -209,15 +210,26 @@ def validate_set(values: Mapping[str, float]) -> list[ParamError]:
 def euler_gamma_limit(values: Mapping[str, float]) -> float:
     """Largest Γ for which the forward-Euler adaptation law stays stable at the loop rate.
 
-    Conservative closed form (see ``autopilot.core.l1`` docstring): Γ·dt²·bᵀPb·(1+‖η‖²) < 1 with
-    ‖η‖ ≤ DEPTH_MAX.
+    Found by bisection on the spectral radius of the sampled error iteration
+    (:func:`autopilot.core.l1.euler_stability_number`) at ‖η‖∞ = DEPTH_MAX, the worst case.
     """
-    from autopilot.core.l1 import L1Design  # local import: the table must not depend on numerics at import
+    from autopilot.core.l1 import L1Design, euler_stability_number  # numerics only when asked
 
     design = L1Design.from_params(values)
     dt = 1.0 / values["LOOP_RATE_HZ"]
     n = values["DEPTH_MAX"]
-    return 1.0 / (dt * dt * design.bpb * (1.0 + n * n))
+
+    def stable(gamma: float) -> bool:
+        trial = L1Design.from_params({**values, "L1_GAMMA": gamma})
+        return euler_stability_number(trial, dt, n) < 1.0
+
+    lo, hi = 1.0, 1.0 / (dt * dt * design.bpb)
+    while stable(hi):
+        lo, hi = hi, hi * 4.0
+    for _ in range(40):
+        mid = (lo * hi) ** 0.5
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
 
 
 def parse_value_for(name: str, text: str) -> float:
