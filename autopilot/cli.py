@@ -1,0 +1,33 @@
+"""`rov-autopilot`: the vehicle process, and its analysis sub-commands.
+
+    rov-autopilot [--sitl] [--link CONN]... [options]   run the vehicle (autopilot.vehicle.cli)
+    rov-autopilot margins [...]                          stability margins, Tables I–V (autopilot.stability.cli)
+    rov-autopilot replay LOG.mcap [...]                  re-run the controller on a log (autopilot.replay)
+
+This is the composition root: the only place that plugs the simulator's plant in behind the
+autopilot's hardware interface (``--sitl``).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if args and args[0] == "margins":
+        from autopilot.stability.cli import main as margins_main
+
+        return margins_main(args[1:])
+    if args and args[0] == "replay":
+        from autopilot.replay import main as replay_main
+
+        return replay_main(args[1:])
+    from autopilot.vehicle.cli import main as vehicle_main
+
+    return vehicle_main(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
