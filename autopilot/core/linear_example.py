@@ -13,6 +13,7 @@ time, with the predictor/adaptation pair stepped by backward Euler so that Γ = 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 
@@ -61,7 +62,8 @@ class LinearExampleController:
         return u
 
 
-def simulate(gains: LinearExampleGains, reference, duration: float, dt: float = 1e-3,
+def simulate(gains: LinearExampleGains, reference: Callable[[float], tuple[float, float]], duration: float,
+             dt: float = 1e-3,
              theta: float = 0.0) -> tuple[list[float], list[float], list[float]]:
     """Run plant (1) in closed loop; ``reference(t) -> (r, ṙ)``. Returns (t, x, r) lists."""
     ctl = LinearExampleController(gains, dt)

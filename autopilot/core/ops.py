@@ -48,13 +48,33 @@ class ScalarOps:
 class ArrayOps:
     """numpy arrays of equal shape (one element per simulated vehicle)."""
 
-    where = staticmethod(np.where)
-    clip = staticmethod(np.clip)
-    maximum = staticmethod(np.maximum)
-    minimum = staticmethod(np.minimum)
-    isfinite = staticmethod(np.isfinite)
-    zeros_like = staticmethod(np.zeros_like)
-    sign = staticmethod(np.sign)
+    @staticmethod
+    def where(cond: Any, a: Any, b: Any) -> Any:
+        return np.where(cond, a, b)
+
+    @staticmethod
+    def clip(x: Any, lo: Any, hi: Any) -> Any:
+        return np.clip(x, lo, hi)
+
+    @staticmethod
+    def maximum(a: Any, b: Any) -> Any:
+        return np.maximum(a, b)
+
+    @staticmethod
+    def minimum(a: Any, b: Any) -> Any:
+        return np.minimum(a, b)
+
+    @staticmethod
+    def isfinite(x: Any) -> Any:
+        return np.isfinite(x)
+
+    @staticmethod
+    def zeros_like(x: Any) -> Any:
+        return np.zeros_like(x)
+
+    @staticmethod
+    def sign(x: Any) -> Any:
+        return np.sign(x)
 
 
 Ops = ScalarOps | ArrayOps

@@ -172,7 +172,7 @@ def to_wpl(items: Iterable[MissionItem]) -> str:
     for it in items:
         fields = [it.seq, it.current, it.frame, it.command, it.param1, it.param2, it.param3, it.param4,
                   it.x, it.y, it.z, it.autocontinue]
-        lines.append("\t".join(f"{f:.8g}" if isinstance(f, float) else str(f) for f in fields))
+        lines.append("\t".join(repr(f) if isinstance(f, float) else str(f) for f in fields))
     return "\n".join(lines) + "\n"
 
 
