@@ -29,24 +29,37 @@ class Allocation:
     def from_params(cls, params: dict[str, float] | Any) -> Allocation:
         return cls(params["THR_K"], params["THR_T1"], params["THR_T2"], params["THR_VMAX"])
 
-    def volts(self, tau: Any, roll: Any = 0.0, pitch: Any = 0.0, ops: Ops = SCALAR) -> tuple[Any, Any, Any, Any]:
-        """Return (v1, v2, τ achieved after saturation, saturation direction −1/0/+1)."""
-        if ops is SCALAR:
-            j = math.cos(roll) * math.cos(pitch)
-        else:
-            import numpy as np
-
-            j = np.cos(roll) * np.cos(pitch)
-        j = ops.maximum(j, J_MIN)
+    def __post_init__(self) -> None:
         tt = self.t1 * self.t1 + self.t2 * self.t2
+        # Volts per newton of each thruster: K⁻¹ T⁺ (precomputed, this runs every tick).
+        object.__setattr__(self, "_g1", self.t1 / (self.k * tt))
+        object.__setattr__(self, "_g2", self.t2 / (self.k * tt))
+
+    def volts(self, tau: Any, roll: Any = 0.0, pitch: Any = 0.0,
+              ops: Ops = SCALAR) -> tuple[Any, Any, Any, Any]:
+        """Return (v1, v2, τ achieved after saturation, saturation direction −1/0/+1)."""
+        vmax = self.vmax
+        if ops is SCALAR:
+            j = 1.0 if roll == 0.0 and pitch == 0.0 else max(math.cos(roll) * math.cos(pitch), J_MIN)
+            body = tau / j
+            v1 = self._g1 * body  # type: ignore[attr-defined]
+            v2 = self._g2 * body  # type: ignore[attr-defined]
+            v1 = -vmax if v1 < -vmax else vmax if v1 > vmax else v1
+            v2 = -vmax if v2 < -vmax else vmax if v2 > vmax else v2
+            achieved = j * self.k * (self.t1 * v1 + self.t2 * v2)
+            diff = tau - achieved
+            tol = 1e-9 * (1.0 + abs(tau))
+            return v1, v2, achieved, (1.0 if diff > tol else -1.0 if diff < -tol else 0.0)
+        import numpy as np
+
+        j = np.maximum(np.cos(roll) * np.cos(pitch), J_MIN)
         body = tau / j
-        v1 = ops.clip(self.t1 * body / (self.k * tt), -self.vmax, self.vmax)
-        v2 = ops.clip(self.t2 * body / (self.k * tt), -self.vmax, self.vmax)
+        v1 = np.clip(self._g1 * body, -vmax, vmax)  # type: ignore[attr-defined]
+        v2 = np.clip(self._g2 * body, -vmax, vmax)  # type: ignore[attr-defined]
         achieved = j * self.k * (self.t1 * v1 + self.t2 * v2)
         diff = tau - achieved
-        tol = 1e-9 * (1.0 + abs(tau))
-        sat = ops.where(diff > tol, 1.0, ops.where(diff < -tol, -1.0, 0.0))
-        return v1, v2, achieved, sat
+        tol = 1e-9 * (1.0 + np.abs(tau))
+        return v1, v2, achieved, np.where(diff > tol, 1.0, np.where(diff < -tol, -1.0, 0.0))
 
     def force_of(self, v1: float, v2: float) -> float:
         """Body heave force of given thruster volts: τ = T K u (eq. 8)."""

@@ -22,6 +22,8 @@ from autopilot.core.pid import Pid
 from autopilot.vocabulary.modes import ControllerType
 from autopilot.vocabulary.params import defaults
 
+_PID, _L1 = int(ControllerType.PID), int(ControllerType.L1)
+
 
 @dataclass(slots=True)
 class ControlInputs:
@@ -122,8 +124,7 @@ class DepthController:
         u_pid = self.pid.output(e, w - r_dot)
 
         kind = self.ctl_type
-        raw = (u_a + u_m if kind != ControllerType.PID else 0.0) + (
-            u_pid if kind != ControllerType.L1 else 0.0)
+        raw = (u_a + u_m if kind != _PID else 0.0) + (u_pid if kind != _L1 else 0.0)
         if self._retuned:
             # Bumpless transfer: whatever the new law asks beyond the last command fades out.
             self._bump = self._bump + (self._last_force - (raw + self._bump))
@@ -134,9 +135,9 @@ class DepthController:
         if not inp.active:
             force_cmd = force_cmd * 0.0
         v1, v2, force, sat = self.alloc.volts(force_cmd, inp.roll, inp.pitch, ops)
-        if kind != ControllerType.L1 and inp.active:
+        if kind != _L1 and inp.active:
             self.pid.integrate(e, sat)
-        elif kind == ControllerType.L1:
+        elif kind == _L1:
             # The PID is off: drop its memory so switching it on later starts clean.
             self.pid.integral = self.pid.integral * 0.0
         if not inp.active:

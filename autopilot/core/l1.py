@@ -22,6 +22,7 @@ Everything here is plain arithmetic on floats or numpy arrays (see :mod:`autopil
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -74,6 +75,15 @@ class L1Design:
     def p(self) -> np.ndarray:
         """P b: the direction of the predictor error that drives the adaptation."""
         return self.p_matrix @ self.b
+
+    @functools.cached_property
+    def inner_theta(self) -> float:
+        """|θ̂| below which the projection operator is the identity (f(θ̂) ≤ 0)."""
+        return self.theta_max / math.sqrt(1.0 + self.eps)
+
+    @functools.cached_property
+    def inner_sigma(self) -> float:
+        return self.sigma_max / math.sqrt(1.0 + self.eps)
 
     @property
     def bpb(self) -> float:
@@ -216,10 +226,17 @@ class L1Adaptive:
             eta_l = eta_l0 - g * (p1 * (q1 + b1 * eta_l0 - z) + p2 * (q2 + b2 * eta_l0 - w))
         delta = eta_l - eta_l0
         th_max, sg_max = des.theta_max, des.sigma_max
-        self.theta = ops.clip(self.theta + projection(self.theta, delta * n / n2, th_max, des.eps, ops),
-                              -th_max, th_max)
-        self.sigma = ops.clip(self.sigma + projection(self.sigma, delta / n2, sg_max, des.eps, ops),
-                              -sg_max, sg_max)
+        d_theta, d_sigma = delta * n / n2, delta / n2
+        if ops is SCALAR and abs(self.theta) < des.inner_theta and abs(self.sigma) < des.inner_sigma:
+            # Inside the projection's boundary layer Proj(θ, y) = y: skip the operator (hot path).
+            theta, sigma = self.theta + d_theta, self.sigma + d_sigma
+            self.theta = -th_max if theta < -th_max else th_max if theta > th_max else theta
+            self.sigma = -sg_max if sigma < -sg_max else sg_max if sigma > sg_max else sigma
+        else:
+            self.theta = ops.clip(self.theta + projection(self.theta, d_theta, th_max, des.eps, ops),
+                                  -th_max, th_max)
+            self.sigma = ops.clip(self.sigma + projection(self.sigma, d_sigma, sg_max, des.eps, ops),
+                                  -sg_max, sg_max)
         eta_l = self.theta * n + self.sigma
         used = eta_l if des.method == IMPLICIT else eta_l0
         self.z_hat = q1 + b1 * used

@@ -46,8 +46,14 @@ class Pid:
         The integral force is −Ki ∫e, so integrating e > 0 pushes the force down (−1 direction).
         """
         ops = self.ops
+        if ops is SCALAR:
+            push = -1.0 if e > 0.0 else 1.0 if e < 0.0 else 0.0
+            if saturation == 0.0 or push != saturation:
+                i = self.integral + e * self.dt
+                lim = self._i_lim
+                self.integral = -lim if i < -lim else lim if i > lim else i
+            return
         push = ops.sign(-e)
-        frozen = (saturation != 0) & (push == saturation) if ops is not SCALAR else (
-            saturation != 0 and push == saturation)
+        frozen = (saturation != 0) & (push == saturation)
         step = ops.where(frozen, 0.0, e * self.dt)
         self.integral = ops.clip(self.integral + step, -self._i_lim, self._i_lim)
