@@ -71,7 +71,7 @@ class Scenario:
     impacts: tuple[Impact, ...] = ()
     buoyancy_steps: tuple[BuoyancyStep, ...] = ()
     currents: tuple[Current, ...] = ()
-    attitude: Attitude = Attitude()
+    attitude: Attitude = field(default_factory=Attitude)
     faults: tuple[SensorFault, ...] = ()
 
     def schedule(self) -> DisturbanceSchedule:

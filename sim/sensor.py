@@ -50,8 +50,20 @@ class SensorFault:
 class DepthSensorModel:
     """The sensor of one vehicle (``ops=SCALAR``) or of a batch of ``n`` (``ops=ARRAY``)."""
 
-    __slots__ = ("_block", "_bi", "_faults", "_gens", "_last", "_next_k", "_ring", "_ri", "n", "ops",
-                 "period", "spec")
+    __slots__ = (
+        "_bi",
+        "_block",
+        "_faults",
+        "_gens",
+        "_last",
+        "_next_k",
+        "_ri",
+        "_ring",
+        "n",
+        "ops",
+        "period",
+        "spec",
+    )
 
     def __init__(self, spec: DepthSensor = AC_ROV_SENSOR, ops: Ops = SCALAR, n: int | None = None,
                  faults: Sequence[SensorFault] = ()) -> None:
@@ -127,10 +139,8 @@ class DepthSensorModel:
                 if t < f.t_s + self.period - _EPS_T:
                     y = y + f.amplitude_m
             elif t < f.t_s + f.duration_s - _EPS_T:
-                if f.kind == "nan":
-                    y = math.nan if self.n is None else _nan_like(self.n)
-                else:  # stuck: the last reading again, bit for bit
-                    y = self._last
+                # nan: no valid reading; stuck: the last reading again, bit for bit.
+                y = (math.nan if self.n is None else _nan_like(self.n)) if f.kind == "nan" else self._last
         return y
 
 

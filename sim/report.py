@@ -1,0 +1,103 @@
+"""PNG reports in the style of the paper's Fig. 7 (depth vs reference) and Fig. 8 (depth, thrust, θ̂ σ̂).
+
+matplotlib with the Agg back end only (no display needed); imported lazily by the CLI.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # (after choosing the back end)
+
+from sim.runner import RunResult
+
+_COLORS = {"pid": "tab:green", "l1": "tab:blue", "extended": "tab:red"}
+_LABELS = {"pid": "PID", "l1": r"$\mathcal{L}_1$", "extended": r"extended $\mathcal{L}_1$ (+PID)"}
+
+
+def _depth_axis(ax: plt.Axes) -> None:
+    ax.invert_yaxis()  # depth is positive down: deeper is lower on the page
+    ax.set_ylabel("depth z (m)")
+    ax.grid(True, alpha=0.3)
+
+
+def _mark_events(ax: plt.Axes, result: RunResult) -> None:
+    for t, _label in result.events:
+        ax.axvline(t, color="0.6", lw=0.6, ls=":")
+
+
+def run_report(result: RunResult, path: Path) -> Path:
+    """Fig. 8 layout: (a) depth and reference, (b) force of each thruster, (c) θ̂ and σ̂."""
+    tr = result.trace
+    if tr is None:
+        raise ValueError("the run kept no trace (record=False)")
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    a, b, c = axes
+    color = _COLORS.get(result.controller, "k")
+    a.plot(tr.t, tr.ref, "k--", lw=1.2, label="desired trajectory")
+    a.plot(tr.t, tr.depth, color=color, lw=1.2, label=f"{_LABELS[result.controller]} (true depth)")
+    _depth_axis(a)
+    _mark_events(a, result)
+    m = result.metrics
+    settle = m.get("settling_time_s", float("nan"))
+    a.set_title(f"{result.scenario.name}: {_LABELS[result.controller]} — settling {settle:.1f} s, "
+                f"rms error on ramps {m.get('rms_error_ramps_m', float('nan')) * 100:.2f} cm, "
+                f"lag {m.get('lag_s', float('nan')):.2f} s", fontsize=10)
+    a.legend(loc="lower right", fontsize=8)
+    a.text(0.005, 0.02, "(a) depth", transform=a.transAxes, fontsize=9)
+
+    b.plot(tr.t, tr.thrust1, lw=0.8, label="thruster 1")
+    b.plot(tr.t, tr.thrust2, lw=0.8, ls="--", label="thruster 2")
+    b.set_ylabel("force (N)")
+    b.grid(True, alpha=0.3)
+    _mark_events(b, result)
+    b.legend(loc="upper right", fontsize=8)
+    b.set_title(f"holding thrust {m.get('holding_thrust_n', float('nan')):.2f} N total", fontsize=9)
+    b.text(0.005, 0.02, "(b) thrust, positive down", transform=b.transAxes, fontsize=9)
+
+    c.plot(tr.t, tr.theta_hat, lw=0.8, label=r"$\hat\theta$ (N per unit $\|\eta\|_\infty$)")
+    c.plot(tr.t, tr.sigma_hat, lw=0.8, label=r"$\hat\sigma$ (N)")
+    c.set_ylabel("estimate")
+    c.set_xlabel("time (s)")
+    c.grid(True, alpha=0.3)
+    _mark_events(c, result)
+    c.legend(loc="upper right", fontsize=8)
+    c.text(0.005, 0.02, "(c) adaptive parameters", transform=c.transAxes, fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def compare_report(results: Sequence[RunResult], path: Path) -> Path:
+    """Fig. 7 layout: every controller's depth over the desired trajectory, and the errors."""
+    fig, (a, b) = plt.subplots(2, 1, figsize=(10, 7.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    first = results[0]
+    assert first.trace is not None
+    a.plot(first.trace.t, first.trace.ref, "k--", lw=1.2, label="desired trajectory")
+    for res in results:
+        tr = res.trace
+        assert tr is not None
+        m = res.metrics
+        label = (f"{_LABELS[res.controller]}: settling {m['settling_time_s']:.1f} s, "
+                 f"ramps rms {m['rms_error_ramps_m'] * 100:.2f} cm, lag {m['lag_s']:.2f} s")
+        a.plot(tr.t, tr.depth, color=_COLORS[res.controller], lw=1.1, label=label)
+        b.plot(tr.t, (tr.depth - tr.ref) * 100.0, color=_COLORS[res.controller], lw=0.9)
+    _depth_axis(a)
+    _mark_events(a, first)
+    a.legend(loc="lower right", fontsize=8)
+    a.set_title(f"{first.scenario.name}: measured depth of each controller (true plant depth)", fontsize=10)
+    b.set_ylabel("error z − r (cm)")
+    b.set_xlabel("time (s)")
+    b.grid(True, alpha=0.3)
+    _mark_events(b, first)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
