@@ -12,4 +12,5 @@ Modules (each starts with its API):
 * ``statustext`` — STATUSTEXT building and chunk reassembly
 * ``param_wire``, ``params_server``, ``params_client`` — the parameter protocol
 * ``link_monitor`` — heartbeat age, loss from sequence gaps, rates, lost/regained events
+* ``mission_wire``, ``mission_server``, ``mission_client`` — the mission protocol
 """

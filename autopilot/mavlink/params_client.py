@@ -2,7 +2,7 @@
 
 API::
 
-    client = ParamClient(target_sysid=1, target_compid=1, retry_interval=1.0, max_retries=5)
+    client = ParamClient(target_sysid=1, target_compid=1, retry_interval=0.5, timeout=5.0)
     send(client.fetch_all(now))          # PARAM_REQUEST_LIST
     send(client.set("PID_KP", 9.5, now)) # PARAM_SET with the parameter's own type
     send(client.read("PID_KP", now))     # one PARAM_REQUEST_READ (no tracking)
@@ -15,11 +15,12 @@ API::
 
 Fetch: after a silence of ``retry_interval`` the missing indices are read one by one with
 PARAM_REQUEST_READ, ``batch`` at a time (the next batch as soon as one is complete); when nothing
-new arrives for ``max_retries`` intervals the fetch ends with ``FetchDone(complete=False)``.
+new arrives for ``timeout`` seconds the fetch ends with ``FetchDone(complete=False)``.
 
 Set: the result is ACCEPTED when the vehicle echoes the requested value (as float32), REFUSED when
 it echoes another value — the unchanged one — with the vehicle's reason from its STATUSTEXT
-("NAME refused: reason"), TIMEOUT when no echo came after ``max_retries`` resends.
+("NAME refused: reason"), TIMEOUT when no echo came within ``timeout`` (the PARAM_SET is resent
+every ``retry_interval``).
 """
 
 from __future__ import annotations
@@ -87,8 +88,8 @@ NO_INDEX = 65535
 class _PendingSet:
     requested: float
     ptype: int
+    started: float
     sent_at: float
-    retries: int = 0
     echoed: float | None = None
     reason: str = ""
 
@@ -98,20 +99,23 @@ class ParamClient:
 
     handles = frozenset({mav.MAVLINK_MSG_ID_PARAM_VALUE, mav.MAVLINK_MSG_ID_STATUSTEXT})
 
-    def __init__(self, target_sysid: int = 1, target_compid: int = 1, *, retry_interval: float = 1.0,
-                 max_retries: int = 5, batch: int = 10) -> None:
+    def __init__(self, target_sysid: int = 1, target_compid: int = 1, *, retry_interval: float = 0.5,
+                 timeout: float = 5.0, batch: int = 10) -> None:
+        if not 0 < retry_interval <= timeout:
+            raise ValueError("need 0 < retry_interval <= timeout")
         self.target_sysid = target_sysid
         self.target_compid = target_compid
         self.retry_interval = retry_interval
-        self.max_retries = max_retries
+        self.timeout = timeout
         self.batch = batch
         self.values: dict[str, float] = {}
         self.types: dict[str, int] = {}
         self.count: int | None = None
         self._names: dict[int, str] = {}
         self._fetching = False
-        self._fetch_activity = 0.0
-        self._fetch_retries = 0
+        self._fetch_progress_at = 0.0  # last new index (or the start)
+        self._fetch_sent_at = 0.0  # last request of ours
+        self._repairing = False
         self._outstanding: set[int] = set()
         self._pending: dict[str, _PendingSet] = {}
         self._results: dict[str, SetResult] = {}
@@ -125,8 +129,8 @@ class ParamClient:
         self._names.clear()
         self.count = None
         self._outstanding.clear()
-        self._fetch_activity = now
-        self._fetch_retries = 0
+        self._fetch_progress_at = self._fetch_sent_at = now
+        self._repairing = False
         return [self._request_list()]
 
     def read(self, name: str, now: float) -> list[Message]:
@@ -138,7 +142,7 @@ class ParamClient:
             ptype = self.types.get(name)
         if ptype is None:
             ptype = int(PARAMS[name].ptype) if name in PARAMS else int(ParamType.REAL32)
-        self._pending[name] = _PendingSet(float(value), ptype, now)
+        self._pending[name] = _PendingSet(float(value), ptype, now, now)
         return [self._set_msg(name)]
 
     def take_events(self) -> list[ParamEvent]:
@@ -202,8 +206,7 @@ class ParamClient:
         out: list[Message] = []
         if self._fetching and 0 <= index < count and index not in self._names:
             self._names[index] = name
-            self._fetch_activity = now
-            self._fetch_retries = 0
+            self._fetch_progress_at = now
             self._outstanding.discard(index)
             if len(self._names) >= count:
                 self._finish_fetch(True)
@@ -241,25 +244,22 @@ class ParamClient:
 
     # --- timers -----------------------------------------------------------------------------
 
-    @property
-    def _repairing(self) -> bool:
-        return self._fetch_retries > 0
-
     def _repair_batch(self, now: float) -> list[Message]:
         assert self.count is not None
         missing = [i for i in range(self.count) if i not in self._names][: self.batch]
         self._outstanding = set(missing)
-        self._fetch_activity = now
+        self._repairing = True
+        self._fetch_sent_at = now
         return [self._read_index(i) for i in missing]
 
     def poll(self, now: float) -> list[Message]:
         out: list[Message] = []
-        if self._fetching and now - self._fetch_activity >= self.retry_interval:
-            self._fetch_retries += 1
-            if self._fetch_retries > self.max_retries:
-                self._finish_fetch(False)
-            elif self.count is None:
-                self._fetch_activity = now
+        quiet = now - max(self._fetch_progress_at, self._fetch_sent_at)
+        if self._fetching and now - self._fetch_progress_at >= self.timeout:
+            self._finish_fetch(False)
+        elif self._fetching and quiet >= self.retry_interval:
+            if self.count is None:
+                self._fetch_sent_at = now
                 out.append(self._request_list())
             else:
                 out.extend(self._repair_batch(now))
@@ -268,10 +268,9 @@ class ParamClient:
                 continue
             if pending.echoed is not None:
                 self._finish_set(name, SetOutcome.REFUSED, pending.echoed)
-            elif pending.retries >= self.max_retries:
+            elif now - pending.started >= self.timeout:
                 self._finish_set(name, SetOutcome.REFUSED if pending.reason else SetOutcome.TIMEOUT, None)
             else:
-                pending.retries += 1
                 pending.sent_at = now
                 out.append(self._set_msg(name))
         return out

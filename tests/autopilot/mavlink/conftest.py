@@ -38,9 +38,12 @@ class Side:
 class Duplex:
     """A vehicle and a GCS joined by a zero-latency link that drops each frame with ``loss``."""
 
-    def __init__(self, vehicle: Side, gcs: Side, loss: float = 0.0, seed: int = 1) -> None:
+    def __init__(self, vehicle: Side, gcs: Side, loss: float = 0.0, seed: int = 1,
+                 drop: Callable[[Message, Side], bool] | None = None) -> None:
         self.vehicle, self.gcs = vehicle, gcs
         self.loss = loss
+        #: drop(msg, destination) -> True to lose that frame on purpose
+        self.drop = drop
         self.rng = random.Random(seed)
         self.dropped = 0
         self.carried = 0
@@ -50,7 +53,7 @@ class Duplex:
         replies: list[Message] = []
         for m in msgs:
             frame = src.encoder.pack(m)
-            if self.rng.random() < self.loss:
+            if self.rng.random() < self.loss or (self.drop is not None and self.drop(m, dst)):
                 self.dropped += 1
                 continue
             self.carried += 1
@@ -84,10 +87,11 @@ class Duplex:
 @pytest.fixture
 def duplex() -> Callable[..., Duplex]:
     def make(vehicle: object, gcs: object, loss: float = 0.0, seed: int = 1,
-             vehicle_ids: tuple[int, int] = (1, 1), gcs_ids: tuple[int, int] = (255, 190)) -> Duplex:
+             vehicle_ids: tuple[int, int] = (1, 1), gcs_ids: tuple[int, int] = (255, 190),
+             drop: Callable[[Message, Side], bool] | None = None) -> Duplex:
         v = Side(vehicle.handle, vehicle.poll, *vehicle_ids)  # type: ignore[attr-defined]
         g = Side(gcs.handle, gcs.poll, *gcs_ids)  # type: ignore[attr-defined]
-        return Duplex(v, g, loss, seed)
+        return Duplex(v, g, loss, seed, drop)
 
     return make
 

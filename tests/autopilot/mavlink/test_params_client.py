@@ -39,7 +39,7 @@ def test_fetch_all_on_a_clean_link(duplex):
 @pytest.mark.parametrize("seed", range(5))
 def test_fetch_all_with_30_percent_loss_both_ways_completes(duplex, seed):
     server = ParamServer({"PID_KP": 3.25})
-    client = ParamClient(retry_interval=0.3, max_retries=10)
+    client = ParamClient()
     link = duplex(server, client, loss=0.3, seed=seed)
     [done] = fetch(link, client)
     assert done.complete, done
@@ -49,12 +49,12 @@ def test_fetch_all_with_30_percent_loss_both_ways_completes(duplex, seed):
 
 
 def test_fetch_from_a_silent_vehicle_gives_up_after_the_retries(duplex):
-    client = ParamClient(retry_interval=0.5, max_retries=3)
+    client = ParamClient(retry_interval=0.5, timeout=2.0)
     link = duplex(Silent(), client)
     [done] = fetch(link, client)
     assert not done.complete and done.received == 0
     requests = [m for m in link.vehicle.received if m.get_type() == "PARAM_REQUEST_LIST"]
-    assert len(requests) == 1 + 3
+    assert len(requests) == 1 + 3  # at 0, 0.5, 1.0, 1.5 s
     assert link.now == pytest.approx(2.0, abs=0.02)
 
 
@@ -106,7 +106,7 @@ def test_set_of_an_unknown_name_is_refused_at_once(duplex):
 
 
 def test_set_times_out_without_an_echo(duplex):
-    client = ParamClient(retry_interval=0.5, max_retries=2)
+    client = ParamClient(retry_interval=0.5, timeout=1.5)
     link = duplex(Silent(), client)
     result = set_and_wait(link, client, "PID_KP", 9.0)
     assert result.outcome is SetOutcome.TIMEOUT and result.value is None
@@ -116,7 +116,7 @@ def test_set_times_out_without_an_echo(duplex):
 @pytest.mark.parametrize("seed", range(5))
 def test_set_with_loss_ends_accepted(duplex, seed):
     server = ParamServer()
-    client = ParamClient(retry_interval=0.2, max_retries=10)
+    client = ParamClient()
     link = duplex(server, client, loss=0.3, seed=seed)
     result = set_and_wait(link, client, "OBS_ALPHA", 0.35)
     assert result.outcome is SetOutcome.ACCEPTED and server.values["OBS_ALPHA"] == 0.35
