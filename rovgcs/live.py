@@ -1,0 +1,310 @@
+"""The live MAVLink link: a worker thread around a pymavlink connection and the protocol machines.
+
+The thread owns everything that blocks or keeps protocol state: the pymavlink transport
+(``mavutil.mavlink_connection``: UDP in/out, TCP, serial), the frame intake and encoder, and the
+clock-free machines of :mod:`autopilot.mavlink` (link monitor, parameter client, mission client)
+plus :class:`~rovgcs.command_client.CommandClient`. It feeds them each frame with the monotonic
+time, writes what they return, and posts typed messages (:mod:`rovgcs.messages`) to the app.
+The UI thread only enqueues requests (closures run by the worker) and never waits on the socket.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import queue
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from pymavlink import mavutil
+
+from autopilot.mavlink.intake import FrameIntake
+from autopilot.mavlink.link_monitor import LinkLost, LinkMonitor, LinkRegained, PeerFound
+from autopilot.mavlink.mission_client import MissionBusy, MissionClient, MissionDone, MissionOp
+from autopilot.mavlink.mission_client import MissionProgress as MissionStep
+from autopilot.mavlink.params_client import FetchDone, ParamClient, ParamReceived, SetOutcome, SetResult
+from autopilot.mavlink.wire import COMP_GCS, GCS_SYSID, Encoder, Message, Peer, mav
+from autopilot.vocabulary.mission import MissionError, MissionLimits, Waypoint, decode, encode
+from autopilot.vocabulary.modes import Mode
+from rovgcs import messages as m
+from rovgcs.command_client import CommandClient
+from rovgcs.decode import MessageStats, StatusText, TelemetryDecoder
+from rovgcs.source import MessageTarget, TelemetrySource, VehicleCommands
+from rovgcs.state import LinkHealth, Sample
+
+#: Where every ground station listens: the vehicle sends to UDP 14550.
+DEFAULT_CONNECTION = "udpin:127.0.0.1:14550"
+
+#: Period of each duty of the worker, seconds.
+SELECT_TIMEOUT = 0.01
+BATCH_PERIOD = 0.05  # telemetry to the UI at 20 Hz (it redraws at its own rate)
+HEALTH_PERIOD = 0.5
+HEARTBEAT_PERIOD = 1.0
+
+Request = Callable[[float], list[Message]]
+
+
+class LiveLink(TelemetrySource, VehicleCommands):
+    """A vehicle over MAVLink 2; ``connection`` is a pymavlink connection string."""
+
+    def __init__(self, connection: str = DEFAULT_CONNECTION, *, link_timeout: float = 3.0,
+                 target_sysid: int = 1, target_compid: int = mav.MAV_COMP_ID_AUTOPILOT1) -> None:
+        self.connection = connection
+        self.description = connection
+        self.link_timeout = link_timeout
+        self._target_sysid = target_sysid
+        self._target_compid = target_compid
+        self._requests: queue.Queue[Request] = queue.Queue()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._target: MessageTarget | None = None
+        #: Set when the worker could not open the connection (the reason, for the UI and the CLI).
+        self.error: str | None = None
+
+    # --- lifecycle ---------------------------------------------------------------------------
+
+    def start(self, target: MessageTarget) -> None:
+        self._target = target
+        self._thread = threading.Thread(target=self._run, name=f"mavlink {self.connection}", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    # --- commands (UI thread): queued closures the worker runs with its clock ----------------
+
+    def _request(self, request: Request) -> None:
+        self._requests.put(request)
+
+    def arm(self, arm: bool) -> None:
+        self._request(lambda now: self._commands.arm(arm, now))
+
+    def set_mode(self, mode: Mode) -> None:
+        self._request(lambda now: self._commands.set_mode(mode, now))
+
+    def fetch_params(self) -> None:
+        self._request(lambda now: self._params.fetch_all(now))
+
+    def set_param(self, name: str, value: float) -> None:
+        self._request(lambda now: self._params.set(name, value, now))
+
+    def upload_mission(self, waypoints: Sequence[Waypoint]) -> None:
+        wps = tuple(waypoints)
+        self._request(lambda now: self._mission_upload(wps, now))
+
+    def download_mission(self) -> None:
+        self._request(self._mission_download)
+
+    # --- the worker --------------------------------------------------------------------------
+
+    def _post(self, message: m.Message) -> None:
+        if self._target is not None:
+            self._target.post_message(message)
+
+    def _run(self) -> None:
+        try:
+            conn = mavutil.mavlink_connection(self.connection, source_system=GCS_SYSID,
+                                              source_component=COMP_GCS, autoreconnect=True)
+        except Exception as exc:  # a bad device or address: say so, do not crash the UI
+            self.error = f"cannot open {self.connection}: {exc}"
+            self._post(m.LinkChanged(LinkHealth(self.connection), announcement=self.error))
+            return
+        try:
+            self._loop(conn)
+        finally:
+            conn.close()
+
+    def _setup(self) -> None:
+        self._intake = FrameIntake()
+        self._encoder = Encoder(GCS_SYSID, COMP_GCS)
+        self._monitor = LinkMonitor.watching_vehicle(None, timeout=self.link_timeout)
+        self._decoder = TelemetryDecoder()
+        self._stats = MessageStats()
+        self._params = ParamClient(self._target_sysid, self._target_compid)
+        self._commands = CommandClient(self._target_sysid, self._target_compid)
+        self._mission = MissionClient(self._target_sysid, self._target_compid)
+        self._uploading: tuple[Waypoint, ...] = ()
+        self._vehicle: Peer | None = None
+        self._samples: list[Sample] = []
+        self._param_batch: dict[str, float] = {}
+
+    def _loop(self, conn: Any) -> None:
+        self._setup()
+        datagram = self.connection.startswith(("udp", "udpin", "udpout", "udpbcast"))
+        start = time.monotonic()
+        next_batch = next_health = start
+        next_heartbeat = start
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if conn.select(SELECT_TIMEOUT):
+                # Drain what is there; bounded so that a flood cannot starve the timers.
+                for _ in range(200):
+                    data = conn.recv()
+                    if not data:
+                        break
+                    for msg in self._intake.feed(bytes(data), datagram=datagram):
+                        self._send(conn, self._handle(msg, now))
+            now = time.monotonic()
+            while True:
+                try:
+                    request = self._requests.get_nowait()
+                except queue.Empty:
+                    break
+                self._send(conn, request(now))
+            self._send(conn, self._poll(now))
+            if now >= next_heartbeat:
+                next_heartbeat = now + HEARTBEAT_PERIOD
+                self._send(conn, [mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID,
+                                                                0, 0, mav.MAV_STATE_ACTIVE, 3)])
+            if now >= next_batch:
+                next_batch = now + BATCH_PERIOD
+                self._flush()
+            if now >= next_health:
+                next_health = now + HEALTH_PERIOD
+                self._post(m.LinkChanged(self._health(now)))
+                self._post(m.InspectorSnapshot(self._stats.snapshot(now)))
+
+    def _send(self, conn: Any, msgs: list[Message]) -> None:
+        for msg in msgs:
+            # No route yet (udpin before the first packet) or the peer went away: the machines resend.
+            with contextlib.suppress(OSError):
+                conn.write(self._encoder.pack(msg))
+
+    def _handle(self, msg: Message, now: float) -> list[Message]:
+        out: list[Message] = []
+        for event in self._monitor.handle(msg, now):
+            self._link_event(event, now)
+        self._stats.add(msg)
+        if self._vehicle is None or Peer.of(msg) != self._vehicle:
+            return out  # telemetry and answers count only from the vehicle we talk to
+        result = self._decoder.apply(msg)
+        if isinstance(result, Sample):
+            self._samples.append(result)
+        elif isinstance(result, StatusText):
+            self._post(m.VehicleText(result.time, result.severity, result.text))
+        msg_id = msg.get_msgId()
+        if msg_id in ParamClient.handles:
+            out += self._params.handle(msg, now)
+        if msg_id in CommandClient.handles:
+            out += self._commands.handle(msg, now)
+        if msg_id in MissionClient.handles:
+            out += self._mission.handle(msg, now)
+        return out
+
+    def _link_event(self, event: object, now: float) -> None:
+        if isinstance(event, PeerFound) and self._vehicle is None:
+            self._vehicle = event.peer
+            for client in (self._params, self._commands):
+                client.target_sysid, client.target_compid = event.peer.sysid, event.peer.compid
+            self._mission.target = event.peer
+            self._post(m.LinkChanged(self._health(now), announcement=(
+                f"vehicle {event.peer.sysid}/{event.peer.compid} found on {self.connection}")))
+        elif isinstance(event, LinkRegained):
+            self._post(m.LinkChanged(self._health(now), announcement=f"link regained after {event.outage:.1f} s"))
+        elif isinstance(event, LinkLost):
+            self._post(m.LinkChanged(self._health(now), announcement=f"LINK LOST: no heartbeat for {event.age:.1f} s"))
+
+    def _poll(self, now: float) -> list[Message]:
+        for event in self._monitor.poll(now):
+            self._link_event(event, now)
+        out = self._params.poll(now) + self._commands.poll(now) + self._mission.poll(now)
+        for ev in self._params.take_events():
+            if isinstance(ev, ParamReceived):
+                self._param_batch[ev.name] = ev.value
+            elif isinstance(ev, FetchDone):
+                self._flush_params(complete=ev.complete, total=ev.total)
+                if not ev.complete:
+                    self._post(m.VehicleText(self._decoder.state.time, 4,
+                                             f"parameter fetch incomplete: {ev.received}/{ev.total}", local=True))
+            elif isinstance(ev, SetResult):
+                self._post(m.ParamSetResult(ev.name, ev.requested, ev.outcome is SetOutcome.ACCEPTED, ev.value,
+                                            "" if ev.outcome is SetOutcome.ACCEPTED else ev.describe()))
+        for result in self._commands.take_results():
+            self._post(m.CommandResult(result.label, result.ok, result.text))
+        self._mission_events()
+        return out
+
+    # --- missions ----------------------------------------------------------------------------
+
+    def _mission_upload(self, waypoints: tuple[Waypoint, ...], now: float) -> list[Message]:
+        try:
+            msgs = self._mission.upload(encode(waypoints), now)
+        except MissionBusy as exc:
+            self._post(m.MissionResult("upload", False, f"not started: {exc}"))
+            return []
+        self._uploading = waypoints
+        self._post(m.MissionProgress("upload", 0, self._mission.progress[1]))
+        return msgs
+
+    def _mission_download(self, now: float) -> list[Message]:
+        try:
+            msgs = self._mission.download(now)
+        except MissionBusy as exc:
+            self._post(m.MissionResult("download", False, f"not started: {exc}"))
+            return []
+        self._post(m.MissionProgress("download", 0, 0))
+        return msgs
+
+    def _mission_events(self) -> None:
+        for ev in self._mission.take_events():
+            if isinstance(ev, MissionStep):
+                self._post(m.MissionProgress(ev.op.value, ev.done, ev.total))
+            elif isinstance(ev, MissionDone) and ev.op is MissionOp.UPLOAD:
+                self._post(m.MissionResult("upload", ev.ok, ev.text, self._uploading if ev.ok else ()))
+            elif isinstance(ev, MissionDone) and ev.op is MissionOp.DOWNLOAD:
+                self._post(self._downloaded(ev))
+
+    def _downloaded(self, ev: MissionDone) -> m.MissionResult:
+        if not ev.ok:
+            return m.MissionResult("download", False, ev.text)
+        # The vehicle validated these items against its own limits: decode with none of ours.
+        try:
+            waypoints = decode(ev.items, MissionLimits(float("inf"), float("inf"), float("inf")))
+        except MissionError as exc:
+            return m.MissionResult("download", False, f"{ev.text}, but not a depth trajectory: {exc}")
+        return m.MissionResult("download", True, f"{ev.text}, {len(waypoints)} waypoints", tuple(waypoints))
+
+    def _flush_params(self, complete: bool | None = None, total: int | None = None) -> None:
+        received, count = self._params.progress
+        if not self._param_batch and complete is None:
+            return
+        if complete is None:  # an echo or a value in the middle of a fetch: say how complete the table is
+            complete = count is not None and received >= count
+        self._post(m.ParamsReceived(dict(self._param_batch), received, total if total is not None else (count or 0),
+                                    complete))
+        self._param_batch = {}
+
+    def _flush(self) -> None:
+        self._flush_params()
+        if self._samples:
+            self._post(m.TelemetryBatch(tuple(self._samples), self._decoder.state.copy()))
+            self._samples = []
+
+    def _health(self, now: float) -> LinkHealth:
+        mon = self._monitor
+        vehicle = self._vehicle
+        loss = mon.loss(vehicle) if vehicle is not None else None
+        hb = mon.last_heartbeat(vehicle) if vehicle is not None else None
+        kind = ""
+        if hb is not None:
+            kind = f"sys {vehicle.sysid}" if vehicle is not None else ""
+            if int(hb.type) == mav.MAV_TYPE_SUBMARINE:
+                kind += " submarine"
+        return LinkHealth(
+            description=self.connection,
+            connected=mon.connected,
+            heartbeat_age=mon.heartbeat_age(now),
+            loss_percent=100.0 * loss.loss_fraction if loss is not None else 0.0,
+            rate_hz=sum(mon.rates(now).values()),
+            received=loss.received if loss is not None else 0,
+            lost=loss.lost if loss is not None else 0,
+            vehicle=kind,
+        )

@@ -1,0 +1,83 @@
+"""The stability preview of a proposed gain change: margins from the stability module, a verdict.
+
+The margins are those of :func:`autopilot.stability.preview.margins_for_params` (the hover loop
+of section III, continuous and sampled at LOOP_RATE_HZ). The verdict is about the sampled loop,
+the one that flies: the GCS refuses to send (unless the operator confirms) a change that makes it
+unstable or puts its phase margin below the floor, ARM_MARGIN_PM (the vehicle's pre-arm floor).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from autopilot.stability.margins import Margins
+from autopilot.stability.preview import LoopMargins, margins_for_params
+from autopilot.vocabulary.modes import ControllerType
+
+#: Parameter groups (vocabulary) whose changes move the loop's margins.
+GAIN_GROUPS = frozenset({"controller", "l1", "pid", "observer", "model", "thrusters"})
+
+
+def _gm(m: Margins) -> str:
+    return "∞ (no −180° crossing)" if math.isinf(m.gm_db) else f"{m.gm_db:6.2f} dB"
+
+
+def _pm(m: Margins) -> str:
+    return "∞ (|L| < 1)" if math.isinf(m.pm_deg) else f"{m.pm_deg:6.1f}°"
+
+
+@dataclass(frozen=True)
+class StabilityPreview:
+    """Margins of a proposed parameter set against the phase-margin floor."""
+
+    margins: LoopMargins | None
+    floor_deg: float
+    error: str = ""
+
+    @property
+    def acceptable(self) -> bool:
+        m = self.margins
+        if m is None:
+            return False
+        return m.discrete.stable and not (m.discrete.pm_deg < self.floor_deg)
+
+    @property
+    def verdict(self) -> str:
+        m = self.margins
+        if m is None:
+            return f"no stability analysis ({self.error})"
+        if not m.discrete.stable:
+            return "the sampled loop is UNSTABLE"
+        if m.discrete.pm_deg < self.floor_deg:
+            return f"phase margin {m.discrete.pm_deg:.1f}° is below the floor of {self.floor_deg:g}°"
+        return "margins above the floor"
+
+    def text(self) -> str:
+        m = self.margins
+        if m is None:
+            return f"stability preview: {self.verdict}"
+        try:
+            kind = ControllerType(m.ctl_type).name
+        except ValueError:
+            kind = str(m.ctl_type)
+        lines = [
+            f"stability preview ({kind}, hover loop broken at the thrust)",
+            f"{'':16}{'gain margin':>22}  {'phase margin':>14}",
+            f"{'continuous':16}{_gm(m.continuous):>22}  {_pm(m.continuous):>14}"
+            + ("" if m.continuous.stable else "  unstable"),
+            f"{f'sampled {m.rate_hz:g} Hz':16}{_gm(m.discrete):>22}  {_pm(m.discrete):>14}"
+            + ("" if m.discrete.stable else "  UNSTABLE"),
+            f"floor: phase margin ≥ {self.floor_deg:g}° (ARM_MARGIN_PM)",
+            ("OK: " if self.acceptable else "REFUSED unless confirmed: ") + self.verdict,
+        ]
+        return "\n".join(lines)
+
+
+def preview_margins(params: Mapping[str, float], floor_deg: float) -> StabilityPreview:
+    """The preview of ``params`` (a full table); never raises."""
+    try:
+        return StabilityPreview(margins_for_params(params), floor_deg)
+    except ValueError as exc:
+        return StabilityPreview(None, floor_deg, str(exc))

@@ -1,0 +1,1 @@
+"""The four screens: dashboard, mission, parameters, inspector."""

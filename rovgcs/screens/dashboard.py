@@ -1,0 +1,256 @@
+"""Dashboard: the vehicle at a glance, live plots, arm/disarm and mode keys (and replay controls)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, ClassVar
+
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Horizontal, Vertical
+from textual.message import Message
+from textual.screen import Screen
+from textual.widgets import Footer, RichLog, Static
+
+from autopilot.vocabulary.modes import Mode
+from rovgcs import messages as m
+from rovgcs.model import WINDOWS, LogLine
+from rovgcs.source import SPEEDS
+from rovgcs.state import VehicleState
+from rovgcs.widgets.dialogs import ConfirmScreen, PromptScreen
+from rovgcs.widgets.linkbar import LinkBar
+from rovgcs.widgets.plots import Series, TimePlot
+
+if TYPE_CHECKING:
+    from rovgcs.app import GcsApp
+
+#: Actions that need a live vehicle, and those that need a replay.
+LIVE_ACTIONS = {"arm", "mode"}
+REPLAY_ACTIONS = {"play", "faster", "slower", "seek", "step", "goto"}
+
+SEVERITY_STYLES = {0: "bold red", 1: "bold red", 2: "bold red", 3: "red", 4: "yellow", 5: "cyan"}
+
+
+def fmt(value: float, unit: str = "", digits: int = 3, signed: bool = False) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "—"
+    text = f"{value:+.{digits}f}" if signed else f"{value:.{digits}f}"
+    return f"{text} {unit}".rstrip()
+
+
+def bar(fraction: float, width: int = 10) -> str:
+    """A centred bar for a value in −1 … 1 (thrust): left of centre is up, right is down."""
+    if math.isnan(fraction):
+        return " " * (2 * width + 1)
+    n = round(abs(fraction) * width)
+    left = " " * width if fraction >= 0 else " " * (width - n) + "█" * n
+    right = "█" * n + " " * (width - n) if fraction >= 0 else " " * width
+    return f"{left}│{right}"
+
+
+def vehicle_text(s: VehicleState) -> Text:
+    armed = "—" if s.armed is None else ("ARMED" if s.armed else "disarmed")
+    out = Text()
+    out.append(f"{armed:<9}", style="bold red" if s.armed else "bold green")
+    out.append(f"  {s.mode_name:<9}", style="bold")
+    out.append(f"  {s.status_name}\n", style="bold red" if s.in_failsafe else "")
+    out.append(f"depth     {fmt(s.depth, 'm')}\n")
+    out.append(f"reference {fmt(s.reference, 'm')}\n")
+    out.append(f"error     {fmt(s.error, 'm', signed=True)}\n")
+    out.append(f"rate      {fmt(s.depth_rate, 'm/s', signed=True)}")
+    return out
+
+
+def controller_text(s: VehicleState) -> Text:
+    out = Text()
+    out.append(f"θ̂  {fmt(s.theta_hat, 'N', signed=True)}   σ̂  {fmt(s.sigma_hat, 'N', signed=True)}\n")
+    out.append(f"u_a {fmt(s.u_a, 'N', 2, True)}  u_m {fmt(s.u_m, 'N', 2, True)}  u_pid {fmt(s.u_pid, 'N', 2, True)}\n")
+    out.append(f"force {fmt(s.force, 'N', 2, True)}")
+    for i, f in enumerate(s.thrust):
+        out.append(f"\nT{i + 1} {fmt(100 * f, '%', 0, True):>6} {bar(f)}")
+    return out
+
+
+def mission_text(s: VehicleState, vehicle_legs: int | None) -> str:
+    if s.mission_seq is None:
+        return "mission: —"
+    total = s.mission_total if s.mission_total is not None else None
+    if total:
+        done = min(s.mission_seq, total)
+        filled = round(20 * done / total)
+        return f"mission item {s.mission_seq}/{total}  [{'#' * filled}{'.' * (20 - filled)}]"
+    legs = f" of {vehicle_legs} legs" if vehicle_legs is not None else ""
+    return f"mission item {s.mission_seq}{legs}"
+
+
+class DashboardScreen(Screen[None]):
+    """Armed state, mode, depth, reference, error, thrust, θ̂, σ̂, mission, messages and plots."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("a", "arm", "Arm/Disarm"),
+        Binding("h", "mode('ALT_HOLD')", "Depth hold"),
+        Binding("u", "mode('AUTO')", "Auto"),
+        Binding("g", "mode('GUIDED')", "Guided", show=False),
+        Binding("s", "mode('SURFACE')", "Surface"),
+        Binding("n", "mode('MANUAL')", "Manual", show=False),
+        Binding("w", "window", "Window"),
+        Binding("space", "play", "Play/Pause"),
+        Binding("minus", "slower", "Slower"),
+        Binding("plus,equals_sign", "faster", "Faster"),
+        Binding("left", "seek(-10)", "−10 s", show=False),
+        Binding("right", "seek(10)", "+10 s", show=False),
+        Binding("full_stop", "step(1)", "Step", show=False),
+        Binding("comma", "step(-1)", "Back", show=False),
+        Binding("t", "goto", "Go to t"),
+    ]
+
+    app: GcsApp  # type: ignore[assignment]
+
+    def compose(self) -> ComposeResult:
+        yield LinkBar(id="linkbar")
+        with Horizontal(id="body"):
+            with Vertical(id="side"):
+                yield Static(id="vehicle")
+                yield Static(id="controller")
+                yield Static(id="mission-progress")
+                yield Static(id="metrics")
+                yield RichLog(id="log", max_lines=500, wrap=True, markup=False)
+            with Vertical(id="plots"):
+                yield TimePlot("depth and reference", "m", id="plot-depth", invert_y=True)
+                yield TimePlot("error z − r", "m", id="plot-error")
+                yield TimePlot("thrust", "% of full scale", id="plot-thrust")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        log = self.query_one("#log", RichLog)
+        for line in self.app.model.log:
+            log.write(self._log_text(line))
+        self.query_one("#metrics", Static).display = self.app.playback is not None
+        self.app.events.subscribe(self, self._on_event)
+        self.set_interval(1.0 / self.app.redraw_hz, self._redraw)
+        self._redraw(force=True)
+
+    # --- reacting ----------------------------------------------------------------------------
+
+    @staticmethod
+    def _log_text(line: LogLine) -> Text:
+        stamp = "" if math.isnan(line.time) else f"{line.time:7.1f} "
+        origin = "gcs" if line.local else "veh"
+        return Text(f"{stamp}{origin} {line.text}", style=SEVERITY_STYLES.get(line.severity, ""))
+
+    def _on_event(self, message: Message) -> None:
+        if isinstance(message, m.VehicleText):
+            self.query_one("#log", RichLog).write(self._log_text(self.app.model.log[-1]))
+        elif isinstance(message, m.PlaybackChanged) and message.metrics:
+            text = "\n".join(f"{k:<18} {v}" for k, v in message.metrics)
+            self.query_one("#metrics", Static).update(text)
+
+    def _redraw(self, force: bool = False) -> None:
+        model = self.app.model
+        if not (force or model.dirty) or not self.is_current:
+            return
+        model.dirty = False
+        s = model.state
+        self.query_one("#vehicle", Static).update(vehicle_text(s))
+        self.query_one("#controller", Static).update(controller_text(s))
+        legs = len(model.vehicle_mission) if model.vehicle_mission is not None else None
+        self.query_one("#mission-progress", Static).update(mission_text(s, legs))
+        w = model.history.window(model.window)
+        xlim = None
+        if len(w) and model.window > 0:
+            t_end = float(w["t"][-1])
+            xlim = (t_end - model.window, t_end)
+        self.query_one("#plot-depth", TimePlot).show(
+            [Series("reference", w["t"], w["reference"], "orange"), Series("depth", w["t"], w["depth"], "cyan")], xlim)
+        self.query_one("#plot-error", TimePlot).show([Series("z − r", w["t"], w["error"], "red")], xlim)
+        thrust = [Series(f"T{i + 1}", w["t"], 100.0 * w[f"thrust{i + 1}"], c)
+                  for i, c in zip(range(model.history.thrusters), ("green", "magenta"), strict=False)]
+        self.query_one("#plot-thrust", TimePlot).show(thrust, xlim)
+
+    def on_screen_resume(self) -> None:
+        self._redraw(force=True)
+
+    # --- keys --------------------------------------------------------------------------------
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action in LIVE_ACTIONS:
+            return self.app.commands is not None
+        if action in REPLAY_ACTIONS:
+            return self.app.playback is not None
+        return True
+
+    def action_arm(self) -> None:
+        commands = self.app.commands
+        if commands is None:
+            return
+        arm = not self.app.model.state.armed
+        verb = "Arm" if arm else "Disarm"
+        detail = ("The thrusters will run." if arm else
+                  "The thrusters stop at once; the vehicle floats up at its buoyancy.")
+
+        def done(answer: bool | None) -> None:
+            if answer:
+                commands.arm(arm)
+                self.app.announce(f"{verb.lower()} requested")
+
+        self.app.push_screen(ConfirmScreen(f"{verb} the vehicle?", detail), done)
+
+    def action_mode(self, name: str) -> None:
+        if self.app.commands is None:
+            return
+        mode = Mode.from_name(name)
+        self.app.commands.set_mode(mode)
+        self.app.announce(f"mode {mode.name} requested")
+
+    def action_window(self) -> None:
+        model = self.app.model
+        model.window_index = (model.window_index + 1) % len(WINDOWS)
+        label = f"{model.window:g} s" if model.window > 0 else "everything"
+        self.notify(f"plot window: {label}", timeout=2)
+        self._redraw(force=True)
+
+    def _speed_index(self, delta: int) -> None:
+        playback = self.app.playback
+        if playback is None:
+            return
+        current = playback.speed
+        i = min(range(len(SPEEDS)), key=lambda k: abs(SPEEDS[k] - current))
+        playback.set_speed(SPEEDS[max(0, min(len(SPEEDS) - 1, i + delta))])
+
+    def action_faster(self) -> None:
+        self._speed_index(+1)
+
+    def action_slower(self) -> None:
+        self._speed_index(-1)
+
+    def action_play(self) -> None:
+        if self.app.playback is not None:
+            self.app.playback.set_playing(not self.app.playback.playing)
+
+    def action_seek(self, seconds: float) -> None:
+        playback = self.app.playback
+        if playback is not None:
+            playback.seek(playback.position + seconds)
+
+    def action_step(self, seconds: float) -> None:
+        if self.app.playback is not None:
+            self.app.playback.step(seconds)
+
+    def action_goto(self) -> None:
+        playback = self.app.playback
+        if playback is None:
+            return
+
+        def check(text: str) -> str | None:
+            try:
+                float(text)
+            except ValueError:
+                return f"{text!r} is not a time in seconds"
+            return None
+
+        def done(text: str | None) -> None:
+            if text is not None:
+                playback.seek(float(text))
+
+        self.app.push_screen(PromptScreen("Go to time (s from the log's start):", check=check), done)

@@ -1,0 +1,137 @@
+"""``rovgcs --sitl``: run the simulated vehicle as a child process and make sure it ends with us.
+
+The child is ``rov-autopilot --sitl --link udpout:127.0.0.1:PORT`` on a free port, started with the
+same Python as the GCS (``python -m autopilot.cli``, so it works without an activated venv). It
+is stopped when the GCS exits, whichever way:
+
+* normal exit and exceptions: :meth:`SitlVehicle.stop` in a ``finally`` (SIGINT first, so the
+  vehicle closes its MCAP log cleanly, then SIGTERM, then SIGKILL);
+* SIGTERM / SIGHUP to the GCS (a closed tmux pane): turned into an exception that reaches that
+  ``finally``;
+* the GCS killed outright (SIGKILL): Linux's parent-death signal makes the kernel send SIGTERM
+  to the child.
+
+The child's output goes to a file (the TUI owns the terminal); its last lines are shown when it
+fails to start or dies early.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+PR_SET_PDEATHSIG = 1
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port nobody listens on right now (the OS picks it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+class SitlVehicle:
+    """The ``rov-autopilot --sitl`` child process sending MAVLink to ``udpin:127.0.0.1:port``."""
+
+    def __init__(self, port: int | None = None, extra_args: Sequence[str] = (), *,
+                 log_path: Path | None = None, cwd: Path | None = None) -> None:
+        self.port = port if port is not None else free_udp_port()
+        self.extra_args = list(extra_args)
+        self.cwd = cwd
+        self.log_path = log_path or Path(tempfile.gettempdir()) / f"rovgcs-sitl-{os.getpid()}-{self.port}.log"
+        self.process: subprocess.Popen[bytes] | None = None
+
+    @property
+    def command(self) -> list[str]:
+        return [sys.executable, "-m", "autopilot.cli", "--sitl", "--link", f"udpout:127.0.0.1:{self.port}",
+                *self.extra_args]
+
+    @property
+    def connection(self) -> str:
+        """Where the GCS listens for this vehicle."""
+        return f"udpin:127.0.0.1:{self.port}"
+
+    def start(self) -> None:
+        log = open(self.log_path, "wb")  # noqa: SIM115 - handed to the child, closed below
+        try:
+            self.process = subprocess.Popen(self.command, stdin=subprocess.DEVNULL, stdout=log,
+                                            stderr=subprocess.STDOUT, cwd=self.cwd,
+                                            preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+        finally:
+            log.close()
+
+    def alive(self) -> bool:
+        return self.process is not None and self.process.poll() is None
+
+    def output_tail(self, lines: int = 15) -> str:
+        try:
+            text = self.log_path.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            return ""
+        return "\n".join(text.splitlines()[-lines:])
+
+    def stop(self, grace: float = 5.0) -> int | None:
+        """End the child (SIGINT, then SIGTERM, then SIGKILL); its exit code."""
+        p = self.process
+        if p is None:
+            return None
+        for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+            if p.poll() is not None:
+                break
+            with contextlib.suppress(ProcessLookupError):
+                p.send_signal(sig)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                p.wait(wait)
+        return p.poll()
+
+    def __enter__(self) -> SitlVehicle:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+class Terminated(Exception):
+    """SIGTERM or SIGHUP reached the GCS."""
+
+
+@contextlib.contextmanager
+def exit_on_termination() -> object:
+    """Turn SIGTERM and SIGHUP into :class:`Terminated` so that ``finally`` blocks run."""
+
+    def handler(signum: int, frame: object) -> None:
+        raise Terminated(signal.Signals(signum).name)
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+def wait_for_exit(process: subprocess.Popen[bytes], timeout: float) -> int | None:
+    """The exit code if the process ends within ``timeout`` seconds, else None."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        code = process.poll()
+        if code is not None:
+            return code
+        time.sleep(0.05)
+    return None

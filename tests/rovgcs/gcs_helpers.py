@@ -1,0 +1,29 @@
+"""Helpers for the GCS's pilot tests: wait on the app without sleeping blindly, read widget text."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from rich.text import Text
+from textual.pilot import Pilot
+from textual.widget import Widget
+from textual.widgets import Static
+
+
+async def wait_for(pilot: Pilot, predicate: Callable[[], bool], timeout: float = 5.0, what: str = "") -> None:
+    """Let the app run until ``predicate()`` holds; fail after ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        await pilot.pause(0.05)
+    assert predicate(), f"timed out after {timeout} s waiting for {what or predicate}"
+
+
+def text_of(widget: Widget) -> str:
+    """The plain text a Static shows (what the user reads)."""
+    if isinstance(widget, Static):
+        content = widget.render()
+        return content.plain if isinstance(content, Text) else str(content)
+    return str(widget.render())

@@ -1,0 +1,74 @@
+"""The live link against a real MAVLink peer on 127.0.0.1: link state, telemetry, arm and modes."""
+
+from __future__ import annotations
+
+import asyncio
+
+from gcs_helpers import text_of, wait_for
+from gcs_peer import PeerVehicle
+
+from autopilot.mavlink.wire import mav
+from autopilot.vocabulary.modes import Mode
+from rovgcs.app import GcsApp
+from rovgcs.live import LiveLink
+from rovgcs.sitl import free_udp_port
+from rovgcs.widgets.dialogs import ConfirmScreen
+
+
+def test_dashboard_shows_the_vehicle_and_arms_it_after_confirmation() -> None:
+    async def run() -> None:
+        port = free_udp_port()
+        app = GcsApp(LiveLink(f"udpin:127.0.0.1:{port}"))
+        with PeerVehicle(port) as peer:
+            async with app.run_test(size=(140, 45)) as pilot:
+                bar = app.screen.query_one("#linkbar")
+                await wait_for(pilot, lambda: "LINK OK" in text_of(bar), what="a heartbeat")
+                assert "submarine" in text_of(bar)
+                vehicle = app.screen.query_one("#vehicle")
+                await wait_for(pilot, lambda: "depth     0.000 m" in text_of(vehicle), what="depth")
+                assert "disarmed" in text_of(vehicle) and "MANUAL" in text_of(vehicle)
+                assert "θ̂  +0.100 N" in text_of(app.screen.query_one("#controller"))
+
+                await pilot.press("a")
+                await wait_for(pilot, lambda: isinstance(app.screen, ConfirmScreen), what="the confirmation")
+                assert not peer.commands("COMMAND_LONG"), "nothing is sent before the operator confirms"
+                await pilot.press("y")
+                await wait_for(pilot, lambda: "ARMED" in text_of(app.screen.query_one("#vehicle")), what="ARMED")
+                arm = peer.commands("COMMAND_LONG")[0]
+                assert arm.command == mav.MAV_CMD_COMPONENT_ARM_DISARM and arm.param1 == 1.0
+                await wait_for(pilot, lambda: any("arm: accepted" in line.text for line in app.model.log))
+
+                await pilot.press("h")
+                await wait_for(pilot, lambda: "ALT_HOLD" in text_of(app.screen.query_one("#vehicle")))
+                mode = peer.commands("COMMAND_LONG")[-1]
+                assert mode.command == mav.MAV_CMD_DO_SET_MODE and int(mode.param2) == Mode.ALT_HOLD
+
+                # Disarming asks too, and "n" sends nothing.
+                await pilot.press("a")
+                await wait_for(pilot, lambda: isinstance(app.screen, ConfirmScreen))
+                sent = len(peer.commands("COMMAND_LONG"))
+                await pilot.press("n")
+                await pilot.pause(0.3)
+                assert len(peer.commands("COMMAND_LONG")) == sent
+                assert app.model.state.armed
+
+    asyncio.run(run())
+
+
+def test_link_loss_and_reconnection_are_announced() -> None:
+    async def run() -> None:
+        port = free_udp_port()
+        app = GcsApp(LiveLink(f"udpin:127.0.0.1:{port}", link_timeout=0.6))
+        with PeerVehicle(port) as peer:
+            async with app.run_test(size=(140, 45)) as pilot:
+                bar = app.screen.query_one("#linkbar")
+                await wait_for(pilot, lambda: "LINK OK" in text_of(bar))
+                peer.silent.set()
+                await wait_for(pilot, lambda: "LINK LOST" in text_of(bar), what="the loss")
+                assert bar.has_class("lost")
+                assert any("LINK LOST" in line.text for line in app.model.log)
+                peer.silent.clear()
+                await wait_for(pilot, lambda: "LINK OK" in text_of(bar), what="the reconnection")
+                assert any("link regained" in line.text for line in app.model.log)
+
+    asyncio.run(run())
