@@ -11,6 +11,7 @@ from autopilot.log.payloads import (
     mission_record,
     params_record,
     statustext_record,
+    tick_record,
 )
 from autopilot.log.reader import LogEvent, MissionRecord, NotMcapError, ParamHistory, Run, TopicData, load_run
 from autopilot.log.writer import DEFAULT_LOG_DIR, LoggerStats, RunLogger, run_file_name
@@ -34,4 +35,5 @@ __all__ = [
     "params_record",
     "run_file_name",
     "statustext_record",
+    "tick_record",
 ]

@@ -18,6 +18,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+_orjson: Any
 try:  # optional speed-up, same output values
     import orjson as _orjson
 except ImportError:  # pragma: no cover - depends on the environment

@@ -96,3 +96,24 @@ def mavlink_record(msg: MavlinkMessage, link: str = "", raw: bytes | None = None
         "fields": fields,
         "raw": base64.b64encode(bytes(frame or b"")).decode("ascii"),
     }
+
+
+def tick_record(tick: int, t_sim: float, dt: float, inputs: Any, outputs: Any, *, mode: int, armed: bool,
+                params_version: int) -> dict[str, Any]:
+    """A ``/controller/tick`` payload from the controller's ``ControlInputs`` and ``ControlOutputs``.
+
+    The one place where the core's attribute names meet the log's field names (``depth`` is logged
+    as ``depth_meas``). Values are passed through unconverted, so the log holds exactly what the
+    controller saw and produced; only the flags are made int/bool for the schema.
+    """
+    o = outputs
+    return {
+        "tick": int(tick), "t_sim": t_sim, "dt": dt,
+        "depth_meas": inputs.depth, "ref": inputs.ref, "ref_rate": inputs.ref_rate,
+        "roll": inputs.roll, "pitch": inputs.pitch, "active": bool(inputs.active),
+        "mode": int(mode), "armed": bool(armed), "params_version": int(params_version),
+        "z_obs": o.z_obs, "w_obs": o.w_obs, "z_hat": o.z_hat, "w_hat": o.w_hat,
+        "theta_hat": o.theta_hat, "sigma_hat": o.sigma_hat, "u_a": o.u_a, "u_m": o.u_m, "u_pid": o.u_pid,
+        "force_cmd": o.force_cmd, "force": o.force, "volts1": o.volts1, "volts2": o.volts2,
+        "saturated": int(o.saturated),
+    }

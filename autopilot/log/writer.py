@@ -185,6 +185,7 @@ class RunLogger:
             raise ValueError("flush_interval must be > 0 s")
         self._topics = dict(topics)
         self.start_time_ns = time.time_ns()
+        self._fh: IO[bytes]
         if path is not None:
             p = Path(path)
             p.parent.mkdir(parents=True, exist_ok=True)

@@ -255,8 +255,9 @@ _TOPICS: tuple[Topic, ...] = (
             Field("w", "number", "m/s", "True depth rate"),
             Field("thrust1", "number", "N", "Force of thruster 1 (after its dynamics)"),
             Field("thrust2", "number", "N", "Force of thruster 2"),
-            Field("disturbance_force", "number", "N", "External heave disturbance force, positive down"),
-            Field("buoyancy", "number", "N", "Net weight minus buoyancy on heave, positive down"),
+            Field("disturbance_force", "number", "N", "External heave force w_dz (impacts), positive down"),
+            Field("buoyancy", "number", "N", "Weight minus buoyancy W − B on heave (with buoyancy steps), "
+                  "positive down: negative for a positively buoyant vehicle"),
             Field("current", "number", "m/s", "Vertical water current velocity, positive down"),
         ),
     ),
