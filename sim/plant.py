@@ -45,9 +45,9 @@ class Plant:
     B − W; with ``ops=ARRAY`` they are arrays of length ``n`` (one vehicle per element).
     """
 
-    __slots__ = ("_cache_dt", "_ea", "_eh", "buoy", "buoyancy_delta", "current", "d_lin", "d_quad",
-                 "db", "dl_m", "dq_m", "f1", "f2", "f_ext", "inv_m", "j", "k", "n", "ops", "t1", "t2", "tau", "vehicle",
-                 "vmax", "w", "z")
+    __slots__ = ("_cache_dt", "_ea", "_eh", "buoy", "buoyancy_delta", "current", "d_lin", "d_quad", "db",
+                 "dl_m", "dq_m", "f1", "f2", "f_ext", "heave", "inv_m", "j", "k", "n", "neg_buoy_m", "ops",
+                 "t1", "t2", "tau", "vehicle", "vmax", "w", "z")
 
     def __init__(self, vehicle: Vehicle = AC_ROV, ops: Ops = SCALAR, n: int | None = None,
                  mass_scale: Any = 1.0, damping_scale: Any = 1.0, buoyancy_scale: Any = 1.0) -> None:
@@ -65,6 +65,7 @@ class Plant:
         self.dl_m = self.d_lin * self.inv_m
         self.dq_m = self.d_quad * self.inv_m
         self.buoy = vehicle.buoyancy_n * self._as(buoyancy_scale)
+        self.neg_buoy_m = -self.buoy * self.inv_m  # J (W − B) / M_z at J = 1
         self.k, self.t1, self.t2 = vehicle.thruster_k, vehicle.thruster_t1, vehicle.thruster_t2
         self.vmax, self.db, self.tau = vehicle.thruster_vmax, vehicle.thruster_deadband_v, vehicle.thruster_tau_s
         self._cache_dt = -1.0
@@ -87,10 +88,11 @@ class Plant:
         zero = self.zeros()
         self.z, self.w = zero + z, zero + w
         self.f1, self.f2 = zero + 0.0, zero + 0.0
+        self.heave = zero + 0.0  # T1 f1 + T2 f2
         self.j, self.f_ext, self.current, self.buoyancy_delta = 1.0, 0.0, 0.0, 0.0
 
     def _thrust_target(self, v: Any) -> Any:
-        """Steady force of one thruster at command ``v``: saturation then dead-band, K dz(sat(v))."""
+        """Steady force of one thruster at command ``v``: K dz(sat(v)) = K (sat(v) − clip(v, ±v_db))."""
         vmax, db = self.vmax, self.db
         if self.ops is SCALAR:
             if v > db:
@@ -98,8 +100,8 @@ class Plant:
             if v < -db:
                 return self.k * ((v if v > -vmax else -vmax) + db)
             return 0.0
-        ops = self.ops
-        return self.k * ops.sign(v) * ops.minimum(ops.maximum(abs(v) - db, 0.0), vmax - db)
+        mn, mx = self.ops.minimum, self.ops.maximum
+        return self.k * (mn(mx(v, -vmax), vmax) - mn(mx(v, -db), db))
 
     def step(self, v1: Any, v2: Any, dt: float) -> None:
         """Advance ``dt`` seconds with the thruster commands ``v1``, ``v2`` (volts) held."""
@@ -112,19 +114,24 @@ class Plant:
         ea, eh = self._ea, self._eh
         t1, t2 = self.t1, self.t2
         g1, g2 = self._thrust_target(v1), self._thrust_target(v2)
-        f1, f2 = self.f1, self.f2
-        # Exact first-order lag: f(s) = g + (f0 − g) e^{−s/τ}, at s = 0, h/2, h.
-        tau_0 = t1 * f1 + t2 * f2
-        tau_g = t1 * g1 + t2 * g2
-        tau_h = tau_g + (tau_0 - tau_g) * eh
-        tau_1 = tau_g + (tau_0 - tau_g) * ea
-        self.f1 = g1 + (f1 - g1) * ea
-        self.f2 = g2 + (f2 - g2) * ea
+        # Exact first-order lag: f(s) = g + (f0 − g) e^{−s/τ}, at s = 0, h/2, h; the heave force
+        # τ_z = T1 f1 + T2 f2 follows the same law (both thrusters share τ_t).
+        tau_0 = self.heave
+        tau_g = g1 + g2 if t1 == 1.0 and t2 == 1.0 else t1 * g1 + t2 * g2
+        d_tau = tau_0 - tau_g
+        tau_h = tau_g + d_tau * eh
+        tau_1 = tau_g + d_tau * ea
+        self.f1 = g1 + (self.f1 - g1) * ea
+        self.f2 = g2 + (self.f2 - g2) * ea
+        self.heave = tau_1
 
-        # Accelerations per unit mass: k(w, τ) = (τ + f_ext − J (B − W) − D_z w_r − D_q w_r |w_r|) / M_z.
+        # Accelerations: k(w, τ) = (τ + f_ext − J (B − W) − D_z w_r − D_q w_r |w_r|) / M_z, w_r = w − J w_c.
         j, inv_m, dl, dq = self.j, self.inv_m, self.dl_m, self.dq_m
         wc = j * self.current
-        c = (self.f_ext - j * (self.buoy + self.buoyancy_delta)) * inv_m
+        c = self.neg_buoy_m if j == 1.0 else j * self.neg_buoy_m
+        other = self.f_ext - j * self.buoyancy_delta  # scenario-level: the same for every run
+        if other:
+            c = c + other * inv_m
         c0 = c + tau_0 * inv_m
         ch = c + tau_h * inv_m
         c1 = c + tau_1 * inv_m
@@ -168,7 +175,7 @@ class Plant:
     @property
     def thrust(self) -> Any:
         """Total heave force of the thrusters τ_z = T1 f1 + T2 f2, N (positive down)."""
-        return self.t1 * self.f1 + self.t2 * self.f2
+        return self.heave
 
     @property
     def depth_rate(self) -> Any:

@@ -22,6 +22,7 @@ import numpy as np
 
 from autopilot.core.controller import ControlInputs, DepthController
 from autopilot.core.trajectory import Trajectory
+from autopilot.vocabulary.modes import Mode
 from sim import metrics as metrics_mod
 from sim.scenario import Scenario
 from sim.world import World
@@ -72,14 +73,29 @@ def make_world(scenario: Scenario, **batch: Any) -> World:
                  start_depth=scenario.start_depth_m, **batch)
 
 
+#: Plant quantities a batch may vary, and the Plant argument each scales.
+SCALABLE = {"mass": "mass_scale", "damping": "damping_scale", "buoyancy": "buoyancy_scale"}
+
+
+def scale_kwargs(scales: Mapping[str, Any]) -> dict[str, Any]:
+    """{"mass": 1.1, …} → World/Plant keyword arguments; unknown names raise ValueError."""
+    out = {}
+    for k, v in scales.items():
+        if k not in SCALABLE:
+            raise ValueError(f"cannot vary {k!r}; known: {', '.join(SCALABLE)}")
+        out[SCALABLE[k]] = v
+    return out
+
+
 def run(scenario: Scenario, controller: str | None = None, *, params: Mapping[str, float] | None = None,
         logger: Any = None, record: bool = True, realtime: float | None = None,
-        seed: int | None = None) -> RunResult:
+        seed: int | None = None, plant_scale: Mapping[str, float] | None = None) -> RunResult:
     """Run ``scenario`` with ``controller`` (pid | l1 | extended; default: the scenario's).
 
     ``params`` overrides controller parameters on top of the scenario's. ``realtime`` paces the
     run at that multiple of real time (1.0 = wall clock). ``record=False`` keeps no trace (and
-    computes no metrics): the fastest loop, for benchmarks.
+    computes no metrics): the fastest loop, for benchmarks. ``plant_scale`` multiplies the
+    plant's M_z, damping and B − W (keys ``mass``, ``damping``, ``buoyancy``), as a batch run does.
     """
     name = controller or scenario.controller
     p = scenario.controller_params(name)
@@ -89,7 +105,7 @@ def run(scenario: Scenario, controller: str | None = None, *, params: Mapping[st
     h = ctl.dt
     n_ticks = round(scenario.duration_s / h)
     traj = Trajectory(scenario.waypoints, scenario.start_depth_m)
-    world = make_world(scenario)
+    world = make_world(scenario, **scale_kwargs(plant_scale or {}))
     world.reset(scenario.seed if seed is None else seed)
     plant, schedule = world.plant, world.schedule
     events = schedule.events
@@ -166,7 +182,7 @@ def _log_tick(logger: Any, k: int, t: float, h: float, inp: ControlInputs, out: 
     logger.log(TOPIC_TICK, {
         "tick": k, "t_sim": t, "dt": h, "depth_meas": _finite(inp.depth), "ref": inp.ref,
         "ref_rate": inp.ref_rate, "roll": inp.roll, "pitch": inp.pitch, "active": inp.active,
-        "mode": 3, "armed": True, "params_version": 1,
+        "mode": int(Mode.AUTO), "armed": True, "params_version": 1,
         "z_obs": out.z_obs, "w_obs": out.w_obs, "z_hat": out.z_hat, "w_hat": out.w_hat,
         "theta_hat": out.theta_hat, "sigma_hat": out.sigma_hat, "u_a": out.u_a, "u_m": out.u_m,
         "u_pid": out.u_pid, "force_cmd": out.force_cmd, "force": out.force, "volts1": out.volts1,

@@ -4,7 +4,7 @@ A reading is produced at each conversion instant m / rate_hz; between conversion
 :meth:`DepthSensorModel.sample` returns NaN ("no new reading"), which the controller's observer
 treats as a missing measurement and coasts over. A reading is
 
-    y = q(z(t − d) + bias + n),    n ~ N(0, noise²),    q(x) = resolution · round(x / resolution)
+    y = q(z(t − d) + bias + n),    n ~ N(0, noise²),    q(x) = resolution · round(x / resolution)   (half to even)
 
 Faults (scheduled, the same for every run of a batch): ``nan`` (no valid reading for a while),
 ``stuck`` (the last good reading repeated bit for bit), ``spike`` (one reading off by an amount).
@@ -26,7 +26,7 @@ from autopilot.core.ops import ARRAY, SCALAR, Ops
 from sim.vehicle import AC_ROV_SENSOR, DepthSensor
 
 #: Noise samples drawn per generator call.
-_BLOCK = 4096
+_BLOCK = 1024
 #: Slack when comparing the clock with a conversion instant (float sums of dt).
 _EPS_T = 1e-9
 
@@ -101,9 +101,14 @@ class DepthSensorModel:
             if self.n is None:
                 self._block = self._gens[0].standard_normal(_BLOCK).tolist()
             else:
-                self._block = np.stack([g.standard_normal(_BLOCK) for g in self._gens], axis=1)
+                # Each run's generator refills its own row of one reused buffer; a tick reads a
+                # column (a strided view: cheaper than transposing the block).
+                if self._block is None:
+                    self._block = np.empty((self.n, _BLOCK))
+                for i, g in enumerate(self._gens):
+                    g.standard_normal(out=self._block[i])
             self._bi = 0
-        x = self._block[self._bi]
+        x = self._block[self._bi] if self.n is None else self._block[:, self._bi]
         self._bi += 1
         return x
 
@@ -120,12 +125,13 @@ class DepthSensorModel:
             old = ring[self._ri]
             z = z if old is None else old  # before the delay line fills, report the oldest we have
         spec = self.spec
-        y = z + spec.bias_m
+        y = z + spec.bias_m if spec.bias_m else z
         if spec.noise_m > 0.0:
             y = y + spec.noise_m * self._noise()
         res = spec.resolution_m
         if res > 0.0:
-            y = (math.floor(y / res + 0.5) if self.n is None else np.floor(y / res + 0.5)) * res
+            # Round half to even in both cases, so that a batch reproduces single runs bit for bit.
+            y = (round(y / res) if self.n is None else np.rint(y / res)) * res
         if self._faults:
             y = self._apply_faults(t, y)
         self._last = y
