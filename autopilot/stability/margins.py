@@ -14,6 +14,7 @@ infinite when the phase never crosses −180° and PM infinite when |L| never cr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import control as ct
@@ -137,7 +138,7 @@ def frequency_grid(resp: _Response) -> np.ndarray:
     return w[(w >= lo) & (w <= hi)]
 
 
-def _roots(f, w: np.ndarray, vals: np.ndarray) -> list[float]:  # type: ignore[no-untyped-def]
+def _roots(f: Callable[[float], float], w: np.ndarray, vals: np.ndarray) -> list[float]:
     """Brent-refined roots of f on each grid interval where ``vals`` changes sign."""
     out: list[float] = []
     sign = np.sign(vals)

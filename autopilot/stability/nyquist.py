@@ -15,6 +15,7 @@ indentation around z = 1.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import control as ct
@@ -62,7 +63,7 @@ def _as_s(values: np.ndarray, dt: float | None) -> np.ndarray:
     return np.where(np.isfinite(s), s, -1e300)
 
 
-def _refine(f, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+def _refine(f: Callable[[np.ndarray], np.ndarray], w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bisect (geometrically) every interval over which 1 + f turns by more than _MAX_TURN."""
     vals = f(w)
     for _ in range(_MAX_BISECT):
