@@ -41,7 +41,11 @@ class LoopMargins:
 
 def _checked(params: Mapping[str, float]) -> dict[str, float]:
     values = defaults()
-    values.update({k: float(v) for k, v in params.items()})
+    for k, v in params.items():
+        try:
+            values[k] = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"{k}: {v!r} is not a number") from None
     bad = [k for k, v in values.items() if not math.isfinite(v)]
     if bad:
         raise ValueError(f"non-finite parameter value: {', '.join(sorted(bad))}")

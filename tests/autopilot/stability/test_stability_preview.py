@@ -66,6 +66,7 @@ def test_loop_without_any_gain_has_no_crossover_and_is_not_stable():
     ({"MDL_MZ": -1.0}, "MDL_MZ"),
     ({"PID_KD": float("nan")}, "PID_KD"),
     ({"CTL_TYPE": 3}, "CTL_TYPE"),
+    ({"PID_KP": "fast"}, "PID_KP"),
 ])
 def test_impossible_parameters_raise_value_error_naming_them(over, word):
     with pytest.raises(ValueError, match=word):
