@@ -9,7 +9,8 @@ Prints, for a /controller/tick payload produced by the real controller:
   4. fast-time loop (controller step + tick + truth logged per tick): ticks/s and × real time at
      100 Hz, without logging, synchronous and threaded;
   5. real-time 100 Hz loop: wake-up lateness (p50/p99/max) without logging, threaded, synchronous;
-  6. file size per tick and cost of a flush with and without fsync.
+  6. file size per tick and cost of a flush with and without fsync;
+  7. load_run of a paper-tracking-sized log (tick + truth per tick), indexed and linear (no footer).
 """
 
 from __future__ import annotations
@@ -172,6 +173,26 @@ def bench_file(payloads: list[dict[str, Any]], d: Path) -> None:
     assert len(run.topic(TOPIC_TICK)) == 2500
 
 
+def bench_reader(n: int, d: Path) -> None:
+    payloads = tick_payloads(n)
+    with RunLogger(d, threaded=False) as logger:
+        for k, p in enumerate(payloads):
+            logger.log(TOPIC_TICK, p)
+            logger.log(TOPIC_TRUTH, truth(k, p["z_obs"]))
+    cut = d / "cut.mcap"
+    data = logger.path.read_bytes()
+    cut.write_bytes(data[: len(data) - 200])  # the footer and summary gone
+    for label, path in (("complete (index)", logger.path), ("no footer (linear)", cut)):
+        t = time.perf_counter()
+        run = load_run(path)
+        t_load = time.perf_counter() - t
+        t = time.perf_counter()
+        cols = run.topic(TOPIC_TICK).columns()
+        t_cols = time.perf_counter() - t
+        print(f"   {label:18s}: load_run {t_load:5.2f} s for {run.message_count} messages"
+              f" ({len(data) / 1e6:.1f} MB), all {len(cols)} tick columns {t_cols:5.2f} s")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer messages, shorter real-time loops")
@@ -193,6 +214,8 @@ def main() -> None:
         bench_real_time(rt_seconds, d)
         print("6. file:")
         bench_file(payloads[:10_000], d)
+        print(f"7. reading a log of {n} ticks:")
+        bench_reader(n, d)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ import atexit
 import collections
 import functools
 import logging
+import operator
 import os
 import platform
 import subprocess
@@ -280,7 +281,11 @@ class RunLogger:
         while True:
             n = 0
             while queue:
-                self._write(*popleft())
+                try:
+                    self._write(*popleft())
+                except Exception as exc:  # a bug must not silently stop the recorder thread
+                    self._broken = True
+                    self._error(f"writer failed, logging stops: {exc!r}")
                 n += 1
                 if n % _YIELD_EVERY == 0:
                     time.sleep(0)  # release the GIL: a control tick waiting for it runs now
@@ -305,6 +310,13 @@ class RunLogger:
             data = encoding.encode(payload)
         except (TypeError, ValueError, OverflowError) as exc:
             self._error(f"{topic}: payload not encodable: {exc}")
+            return
+        try:  # checked here, not by the caller: a bad stamp must not corrupt the chunk mid-record
+            log_time_ns = operator.index(log_time_ns)
+        except TypeError:
+            log_time_ns = -1
+        if not 0 <= log_time_ns < 1 << 64:
+            self._error(f"{topic}: log time must be an integer of ns in [0, 2**64)")
             return
         if self._validators is not None:
             self._check(topic, data)

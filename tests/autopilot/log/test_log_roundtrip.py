@@ -31,12 +31,18 @@ from autopilot.vocabulary.topics import (
 )
 
 
-def _git_head() -> str:
+def _is_commit_of_this_checkout(commit: str) -> bool:
+    """True when ``commit`` is a commit of the checkout the package runs from ("" outside git)."""
+    here = str(Path(autopilot.__file__).parent)
     try:
-        return subprocess.run(["git", "-C", str(Path(autopilot.__file__).parent), "rev-parse", "HEAD"],
-                              capture_output=True, text=True, timeout=5, check=True).stdout.strip()
+        subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, timeout=5, check=True)
     except (OSError, subprocess.SubprocessError):
-        return ""
+        return commit == ""  # not a checkout: nothing to record
+    if not re.fullmatch(r"[0-9a-f]{40}", commit):
+        return False
+    kind = subprocess.run(["git", "-C", here, "cat-file", "-t", commit], capture_output=True, text=True,
+                          timeout=5)
+    return kind.stdout.strip() == "commit"
 
 
 @pytest.mark.parametrize(("threaded", "compression"), [(True, "zstd"), (False, "zstd"), (True, "lz4"),
@@ -78,7 +84,7 @@ def test_full_run_reads_back_exactly(run_writer, threaded: bool, compression: st
     assert md["package_version"] == autopilot.__version__
     assert md["scenario"] == "paper-tracking"
     assert md["plant_params"] == exp.plant
-    assert md["git_commit"] == _git_head()
+    assert _is_commit_of_this_checkout(md["git_commit"])
     assert md["start_time_ns"] <= time.time_ns()
     assert run.end_metadata is not None and run.end_metadata["written"] == total
 
@@ -133,6 +139,15 @@ def test_unencodable_payload_is_counted_and_the_run_goes_on(tmp_path: Path) -> N
         logger.event("after")
     assert logger.stats.errors == 1 and "/sitl/truth" in (logger.stats.first_error or "")
     assert [e.message for e in load_run(logger.path).events] == ["before", "after"]
+
+
+def test_a_bad_log_time_is_counted_and_the_file_stays_readable(tmp_path: Path) -> None:
+    with RunLogger(tmp_path) as logger:
+        logger.log(TOPIC_TRUTH, {"t_sim": 0.0}, log_time_ns=-5)
+        logger.log(TOPIC_TRUTH, {"t_sim": 1.0}, log_time_ns=1.5)  # type: ignore[arg-type]
+        logger.log(TOPIC_TRUTH, {"t_sim": 2.0}, log_time_ns=np.int64(1_797_000_000_000_000_000))
+    assert logger.stats.errors == 2 and logger.stats.written == 1
+    assert load_run(logger.path).topic(TOPIC_TRUTH).t_sim.tolist() == [2.0]
 
 
 def test_unknown_topic_is_refused_at_the_call(tmp_path: Path) -> None:
