@@ -58,7 +58,8 @@ def test_predictor_tracks_plant_when_estimates_are_the_truth():
 
 
 def run_disturbed(method, gamma, sigma=2.5, seconds=60.0):
-    des, dt = design(L1_GAMMA=gamma, L1_ADAPT_METH=method, L1_THETA_MAX=0.0, L1_SIGMA_MAX=1e4)
+    # Own desired dynamics (not the shipped preset): this is about the adaptation, not the tuning.
+    des, dt = design(L1_GAMMA=gamma, L1_ADAPT_METH=method, L1_THETA_MAX=0.0, L1_SIGMA_MAX=1e4, L1_WN=0.5)
     l1 = L1Adaptive(des, dt)
     z = w = 0.0
     for _ in range(int(seconds / dt)):
