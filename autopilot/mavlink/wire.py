@@ -17,7 +17,7 @@ a clock or a socket.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeAlias
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from autopilot.mavlink.signing import Signing
 
 #: A decoded or to-be-sent MAVLink message (pymavlink object).
-Message = mav.MAVLink_message
+Message: TypeAlias = mav.MAVLink_message
 
 #: Component id of the vehicle's autopilot and of a ground station (MAV_COMPONENT).
 COMP_AUTOPILOT = mav.MAV_COMP_ID_AUTOPILOT1

@@ -13,9 +13,13 @@ from dataclasses import dataclass, field
 import pytest
 
 from autopilot.mavlink.intake import FrameIntake
+from autopilot.mavlink.signing import Signing
 from autopilot.mavlink.wire import Encoder, Message
 
 Handler = Callable[[Message, float], list[Message]]
+
+#: Wall-clock time of simulated time 0 (for signing timestamps): 2024-01-01.
+UNIX_EPOCH = 1_704_067_200.0
 Poller = Callable[[float], list[Message]]
 
 
@@ -27,12 +31,14 @@ class Side:
     poll: Poller
     sysid: int
     compid: int
+    signing: Signing | None = None
     encoder: Encoder = field(init=False)
-    intake: FrameIntake = field(default_factory=FrameIntake)
+    intake: FrameIntake = field(init=False)
     received: list[Message] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self.encoder = Encoder(self.sysid, self.compid)
+        self.encoder = Encoder(self.sysid, self.compid, signing=self.signing)
+        self.intake = FrameIntake(signing=self.signing)
 
 
 class Duplex:
@@ -52,12 +58,12 @@ class Duplex:
     def _carry(self, msgs: Iterable[Message], src: Side, dst: Side) -> list[Message]:
         replies: list[Message] = []
         for m in msgs:
-            frame = src.encoder.pack(m)
+            frame = src.encoder.pack(m, UNIX_EPOCH + self.now)
             if self.rng.random() < self.loss or (self.drop is not None and self.drop(m, dst)):
                 self.dropped += 1
                 continue
             self.carried += 1
-            for decoded in dst.intake.feed(frame):
+            for decoded in dst.intake.feed(frame, UNIX_EPOCH + self.now):
                 dst.received.append(decoded)
                 replies.extend(dst.handle(decoded, self.now))
         return replies
@@ -88,9 +94,10 @@ class Duplex:
 def duplex() -> Callable[..., Duplex]:
     def make(vehicle: object, gcs: object, loss: float = 0.0, seed: int = 1,
              vehicle_ids: tuple[int, int] = (1, 1), gcs_ids: tuple[int, int] = (255, 190),
-             drop: Callable[[Message, Side], bool] | None = None) -> Duplex:
-        v = Side(vehicle.handle, vehicle.poll, *vehicle_ids)  # type: ignore[attr-defined]
-        g = Side(gcs.handle, gcs.poll, *gcs_ids)  # type: ignore[attr-defined]
+             drop: Callable[[Message, Side], bool] | None = None,
+             signing: tuple[Signing | None, Signing | None] = (None, None)) -> Duplex:
+        v = Side(vehicle.handle, vehicle.poll, *vehicle_ids, signing=signing[0])  # type: ignore[attr-defined]
+        g = Side(gcs.handle, gcs.poll, *gcs_ids, signing=signing[1])  # type: ignore[attr-defined]
         return Duplex(v, g, loss, seed, drop)
 
     return make
