@@ -9,13 +9,13 @@ Arming is refused, with every reason told to the operator, when
   parameters in force, :mod:`autopilot.stability`), or the closed loop is unstable,
 * the vehicle is deeper than DEPTH_MAX, or AUTO is selected without a mission to fly.
 
-The margin takes tens of milliseconds to compute — several ticks — so :class:`MarginCheck` runs it
-on a worker thread whenever the parameter version changes; the pre-arm check reads the last result.
+The margin takes tens of milliseconds to compute — several ticks — and its libraries seconds to
+import, so :class:`MarginCheck` runs it on a worker thread whenever the parameter version changes;
+the pre-arm check reads the last result ("stability check still running" until there is one).
 """
 
 from __future__ import annotations
 
-import importlib
 import math
 import threading
 from collections.abc import Callable, Mapping
@@ -37,11 +37,11 @@ MarginFn = Callable[[Mapping[str, float]], tuple[float, bool]]
 
 
 def sampled_phase_margin(params: Mapping[str, float]) -> tuple[float, bool]:
-    """(phase margin in degrees, closed loop stable) of the sampled ROV loop at hover."""
-    from autopilot.stability.margins import loop_margins
-    from autopilot.stability.sampled import rov_loop_discrete
+    """(phase margin in degrees, closed loop stable) of the sampled ROV loop at hover: the loop the
+    vehicle flies, at LOOP_RATE_HZ (:func:`autopilot.stability.preview.margins_for_params`)."""
+    from autopilot.stability.preview import margins_for_params
 
-    m = loop_margins(rov_loop_discrete(params))
+    m = margins_for_params(params).discrete
     return float(m.pm_deg), bool(m.stable)
 
 
@@ -57,10 +57,8 @@ class MarginCheck:
         self._wake = threading.Event()
         self._thread: threading.Thread | None = None
         if threaded:
-            # Import the numerics now, on the caller's thread before the loop runs: an import on the
-            # worker would hold the interpreter for a long stretch while the loop is running.
-            for module in ("autopilot.stability.margins", "autopilot.stability.sampled"):
-                importlib.import_module(module)
+            # The numerics (python-control, scipy.signal: about 2 s to import) load on the worker,
+            # so the vehicle is on the link at once; arming waits for the first result.
             self._thread = threading.Thread(target=self._run, name="margin-check", daemon=True)
             self._thread.start()
 

@@ -153,6 +153,12 @@ def named_values(s: Snapshot) -> list[Message]:
             for name, v in zip(NAMED_VALUES, values, strict=True)]
 
 
+def debug_float_array(s: Snapshot) -> Message:
+    """The NAMED_VALUES in one message (name "L1", data in NAMED_VALUES order), for logs that want one row."""
+    data = [_finite(v, math.nan) for v in (s.theta_hat, s.sigma_hat, s.u_a, s.u_m, s.u_pid, s.force)]
+    return mav.MAVLink_debug_float_array_message(s.time_boot_ms * 1000, b"L1", 0, data + [0.0] * (58 - len(data)))
+
+
 def mission_current(s: Snapshot) -> Message:
     return mav.MAVLink_mission_current_message(s.mission_seq, s.mission_total, s.mission_state, 0)
 
@@ -171,6 +177,7 @@ BUILDERS: dict[int, Builder] = {
     mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: servo_output_raw,
     mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: position_target_local_ned,
     mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: named_values,
+    mav.MAVLINK_MSG_ID_DEBUG_FLOAT_ARRAY: debug_float_array,
     mav.MAVLINK_MSG_ID_MISSION_CURRENT: mission_current,
 }
 

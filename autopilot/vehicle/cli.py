@@ -1,0 +1,188 @@
+"""``rov-autopilot [--sitl] [--link CONN]... [options]``: the vehicle process — the composition root.
+
+This is the one module of ``autopilot`` that may import ``sim``: with ``--sitl`` it builds the
+simulator's in-process plant and depth sensor (:class:`sim.sitl.SitlHardware`) and plugs it in
+behind the autopilot's hardware interface (:class:`autopilot.vehicle.sitl_adapter.SitlAdapter`).
+
+Defaults: link ``udpout:127.0.0.1:14550`` (where every ground station listens), loop rate
+LOOP_RATE_HZ (100 Hz), parameters in ``~/.rov-l1/params.parm`` (``$ROV_L1_HOME/params.parm``; the file
+is created on the first change and rewritten atomically on every accepted change; MAVProxy
+``.parm`` files are read as they are), logs in ``./logs`` (one MCAP file per run), system id
+SYSID_THISMAV (1). An operator mistake — a bad option, an unreadable or invalid parameter file, a
+link that cannot be opened, an unwritable log directory — is one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from autopilot.vocabulary.params import ParamError, validate
+
+PROG = "rov-autopilot"
+USAGE_ERROR = 2
+
+
+class UsageError(Exception):
+    """An operator mistake: reported as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{message} (see {PROG} --help)")
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="The rov-l1 vehicle: extended-L1 depth control behind a MAVLink 2 endpoint.")
+    p.add_argument("--sitl", action="store_true",
+                   help="simulate the vehicle in-process (AC-ROV plant and depth sensor); required on this build")
+    p.add_argument("--scenario", metavar="NAME|FILE",
+                   help="with --sitl: plant, sensor, disturbances and faults of a sim scenario (default: still water)")
+    p.add_argument("--seed", type=int, help="with --sitl: seed of the sensor noise")
+    p.add_argument("--link", action="append", metavar="CONN",
+                   help="MAVLink endpoint, pymavlink syntax (udpout:H:P, udpin:H:P, tcpin:H:P, tcp:H:P, serial); "
+                        "repeat for several, each with its own telemetry rates (default udpout:127.0.0.1:14550)")
+    p.add_argument("--rate", type=float, metavar="HZ", help="loop rate, 10-500 Hz (default: LOOP_RATE_HZ, 100)")
+    p.add_argument("--params", type=Path, metavar="FILE",
+                   help="parameter file, read at start and rewritten atomically on each change; MAVProxy .parm "
+                        "files are read as they are (default ~/.rov-l1/params.parm, or $ROV_L1_HOME/params.parm)")
+    p.add_argument("--log-dir", type=Path, metavar="DIR", help="directory of the MCAP run logs (default ./logs)")
+    p.add_argument("--no-log", action="store_true", help="do not write a run log")
+    p.add_argument("--sysid", type=int, metavar="N", help="MAVLink system id, 1-255 (default: SYSID_THISMAV, 1)")
+    p.add_argument("--speedup", type=_positive, default=1.0, metavar="N",
+                   help="with --sitl: run simulated time N times faster than real time (default 1)")
+    p.add_argument("--signing-key", metavar="HEX",
+                   help="MAVLink 2 signing key, 64 hex digits: state-changing messages must then be signed")
+    p.add_argument("--duration", type=_positive, metavar="S", help="stop after S wall-clock seconds")
+    return p
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    if not args.sitl:
+        raise UsageError("no hardware driver is built in: run with --sitl (the simulated vehicle)")
+    if args.speedup != 1.0 and not args.sitl:
+        raise UsageError("--speedup needs --sitl: real hardware runs in real time")
+    if args.no_log and args.log_dir is not None:
+        raise UsageError("--no-log and --log-dir exclude each other")
+
+
+def _signing(hex_key: str | None) -> Any:
+    if hex_key is None:
+        return None
+    from autopilot.mavlink.signing import KEY_LENGTH, Signing
+
+    try:
+        key = bytes.fromhex(hex_key)
+    except ValueError:
+        raise UsageError("--signing-key: not a hexadecimal string") from None
+    if len(key) != KEY_LENGTH:
+        raise UsageError(f"--signing-key: {len(key)} bytes, a MAVLink signing key has {KEY_LENGTH} (64 hex digits)")
+    return Signing(key)
+
+
+def _checked(name: str, value: float, option: str) -> float:
+    try:
+        return validate(name, value)
+    except ParamError as err:
+        raise UsageError(f"{option}: {err.reason}") from None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+        _check_args(args)
+        return _run(args)
+    except UsageError as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return USAGE_ERROR
+
+
+def _run(args: argparse.Namespace) -> int:
+    from autopilot.paramstore import ParamFileError, ParamStore
+    from autopilot.vehicle.links import DEFAULT_LINK, Link, LinkError
+    from autopilot.vehicle.persist import ParamSaver, default_params_path
+
+    params_path: Path = args.params if args.params is not None else default_params_path()
+    store = ParamStore(params_path)
+    try:
+        values = dict(store.load())
+    except ParamFileError as err:
+        raise UsageError(f"parameter file {err}") from None
+    source = f"file:{params_path}" if params_path.exists() else "defaults"
+    rate = _checked("LOOP_RATE_HZ", args.rate if args.rate is not None else values["LOOP_RATE_HZ"], "--rate")
+    sysid = int(_checked("SYSID_THISMAV", args.sysid if args.sysid is not None else values["SYSID_THISMAV"],
+                         "--sysid"))
+    signing = _signing(args.signing_key)
+    hardware = _sitl_hardware(args, 1.0 / rate)
+
+    logger = None
+    if not args.no_log:
+        from autopilot.log.writer import DEFAULT_LOG_DIR, RunLogger
+
+        try:
+            logger = RunLogger(args.log_dir or DEFAULT_LOG_DIR, prefix="rov",
+                               scenario=args.scenario or ("sitl" if args.sitl else None),
+                               metadata={"process": "rov-autopilot", "rate_hz": rate, "sysid": sysid,
+                                         "speedup": args.speedup, "links": args.link or [DEFAULT_LINK],
+                                         "params_file": str(params_path)})
+        except OSError as exc:
+            raise UsageError(f"log directory {args.log_dir or DEFAULT_LOG_DIR}: {exc.strerror or exc}") from None
+
+    from autopilot.log.writer import git_commit
+    from autopilot.vehicle.arming import MarginCheck
+    from autopilot.vehicle.loop import Endpoint, Runner
+    from autopilot.vehicle.vehicle import Vehicle
+
+    saver = ParamSaver(params_path)
+    endpoints: list[Endpoint] = []
+    try:
+        vehicle = Vehicle(values, rate_hz=rate, sysid=sysid, depth_range=hardware.depth_range, recorder=logger,
+                          margin_check=MarginCheck(), persist=saver.submit, param_source=source,
+                          git_hash=git_commit()[0] or "")
+        vehicle.truth = hardware.truth
+        for conn in args.link or [DEFAULT_LINK]:
+            link = Link(conn, sysid, vehicle.compid, signing=signing, log=logger.log if logger else None)
+            endpoints.append(Endpoint(link, vehicle.new_link(conn)))
+    except LinkError as err:
+        for ep in endpoints:
+            ep.link.close()
+        saver.close()
+        if logger is not None:
+            logger.close()
+        raise UsageError(str(err)) from None
+
+    def close() -> None:
+        saver.close()
+        if logger is not None:
+            logger.close()
+
+    runner = Runner(vehicle, hardware, endpoints, speedup=args.speedup, close=close, notices=saver.drain_errors)
+    where = f"log {logger.path}" if logger is not None else "no log"
+    print(f"{PROG}: sysid {sysid}, {rate:g} Hz x{args.speedup:g}, links {', '.join(ep.link.name for ep in endpoints)}, "
+          f"params {params_path}, {where}", file=sys.stderr, flush=True)
+    return runner.run(args.duration)
+
+
+def _sitl_hardware(args: argparse.Namespace, dt: float) -> Any:
+    """The simulated vehicle behind the hardware interface (the only ``sim`` import of autopilot)."""
+    from autopilot.vehicle.sitl_adapter import SitlAdapter
+    from sim.sitl import SitlHardware
+
+    try:
+        sim = SitlHardware(args.scenario, seed=args.seed)
+    except (OSError, ValueError, KeyError) as exc:
+        raise UsageError(f"--scenario {args.scenario}: {exc}") from None
+    return SitlAdapter(sim, dt)

@@ -1,0 +1,181 @@
+"""The real-time runner: fixed-rate ticks, network I/O within a budget, signals, orderly stop.
+
+Each tick (wall period = 1 / (rate × speedup)):
+
+1. wait for the deadline (hybrid sleep/spin, :mod:`autopilot.vehicle.pacing`);
+2. ``hardware.read()`` → ``vehicle.tick()`` → ``hardware.write()`` — the control path comes first,
+   so nothing on the network can delay the thrusters;
+3. on an I/O tick (every tick at real time; at most every ``IO_PERIOD`` wall seconds in fast time):
+   drain each link without blocking (``Link.receive`` with a time budget), answer, run protocol
+   timers, send broadcasts and the telemetry that is due;
+4. close the tick's timing (overruns are counted when the work runs past the next deadline).
+
+Once a second the runner refreshes the loop statistics in SYS_STATUS (load, overruns), logs
+``/link`` statistics, and every ``REPORT_PERIOD`` seconds reports new overruns by STATUSTEXT.
+
+SIGINT / SIGTERM: the loop ends at the current tick, the thrusters go to zero *first*, every ground
+station is told, the log is closed, and :meth:`Runner.run` returns 0.
+"""
+
+from __future__ import annotations
+
+import gc
+import signal
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from types import FrameType
+
+from autopilot.mavlink.statustext import Severity
+from autopilot.vehicle.hardware import Hardware
+from autopilot.vehicle.links import Link
+from autopilot.vehicle.pacing import DEFAULT_SPIN, HybridWait, Pacer, reduce_timer_slack
+from autopilot.vehicle.vehicle import LinkState, Vehicle
+
+#: Wall seconds between I/O passes in fast time (real time: every tick).
+IO_PERIOD = 0.005
+#: Wall time one I/O pass may spend reading one link, s.
+READ_BUDGET = 0.002
+#: Seconds between overrun reports (STATUSTEXT and /log), when there are new ones.
+REPORT_PERIOD = 10.0
+#: Interpreter switch interval while the loop runs: a background thread (log writer, margin check)
+#: holds the interpreter at most this long when a tick is due (Python's default is 5 ms).
+SWITCH_INTERVAL = 0.0005
+
+
+@dataclass
+class Endpoint:
+    link: Link
+    state: LinkState
+
+
+class Runner:
+    """Runs a :class:`Vehicle` against a :class:`Hardware` and its links until told to stop."""
+
+    def __init__(self, vehicle: Vehicle, hardware: Hardware, endpoints: list[Endpoint], *,
+                 speedup: float = 1.0, spin: float = DEFAULT_SPIN, close: Callable[[], object] | None = None,
+                 on_tick: Callable[[float, float], None] | None = None,
+                 notices: Callable[[], list[str]] | None = None) -> None:
+        if not speedup > 0:
+            raise ValueError(f"speedup must be > 0, got {speedup!r}")
+        self.vehicle = vehicle
+        self.hardware = hardware
+        self.endpoints = endpoints
+        self.speedup = speedup
+        self.period = vehicle.dt / speedup
+        self.pacer = Pacer(self.period, HybridWait(spin=min(spin, self.period)))
+        self.io_period = self.period if self.period >= IO_PERIOD else IO_PERIOD
+        self._close = close
+        self._on_tick = on_tick
+        self._notices = notices
+        self._stop_reason: str | None = None
+
+    def stop(self, why: str) -> None:
+        """Ask the loop to end after the current tick (safe from a signal handler)."""
+        if self._stop_reason is None:
+            self._stop_reason = why
+
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
+        self.stop(signal.Signals(signum).name)
+
+    def run(self, duration: float | None = None) -> int:
+        """Loop until a signal, :meth:`stop` or ``duration`` wall seconds; return the exit status."""
+        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        switch = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL)
+        reduce_timer_slack()
+        gc.collect()
+        gc.freeze()  # what exists now is never scanned again: shorter collections during the run
+        try:
+            self._loop(duration)
+        finally:
+            self.hardware.stop()  # thrusters to zero before anything else can fail
+            self._shutdown(self._stop_reason or "error")
+            sys.setswitchinterval(switch)
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+        return 0
+
+    def _loop(self, duration: float | None) -> None:
+        v, hw, pacer = self.vehicle, self.hardware, self.pacer
+        clock = time.perf_counter
+        t0 = clock()
+        pacer.start(t0)
+        v.start(t0)
+        end = t0 + duration if duration is not None else float("inf")
+        next_io = t0
+        next_second = t0 + 1.0
+        next_report = t0 + REPORT_PERIOD
+        reported = (0, 0)
+        work_mark, wall_mark = 0.0, t0
+        on_tick = self._on_tick
+        while self._stop_reason is None:
+            start = pacer.wait()
+            reading = hw.read()
+            v1, v2 = v.tick(reading, start)
+            hw.write(v1, v2)
+            if start >= next_io:
+                self._io(start)
+                next_io = start + self.io_period
+            if start >= next_second:
+                st = pacer.stats
+                v.counters.overruns, v.counters.skipped = st.overruns, st.skipped
+                v.snapshot.load = (st.work_total - work_mark) / max(start - wall_mark, 1e-9)
+                work_mark, wall_mark = st.work_total, start
+                self._second(start)
+                next_second = start + 1.0
+                if start >= next_report:
+                    reported = self._report(reported)
+                    next_report = start + REPORT_PERIOD
+            pacer.done()
+            if on_tick is not None:
+                on_tick(start, pacer.deadline)
+            if start >= end:
+                self.stop("duration reached")
+
+    def _io(self, now: float) -> None:
+        v = self.vehicle
+        for ep in self.endpoints:
+            for msg in ep.link.receive(READ_BUDGET):
+                ep.link.send(v.handle(msg, ep.state, now))
+        broadcast = [*v.poll(now), *v.drain()]
+        for ep in self.endpoints:
+            ep.link.send(broadcast)
+            ep.link.send(v.telemetry(ep.state, now))
+
+    def _second(self, now: float) -> None:
+        v = self.vehicle
+        senders = v.gcs.senders()
+        lost = sum(s.lost for s in senders.values())
+        received = sum(s.received for s in senders.values())
+        v.snapshot.drop_rate = lost / (lost + received) if lost + received else 0.0
+        v.snapshot.errors_comm = sum(ep.link.intake.stats.dropped for ep in self.endpoints)
+        age = v.gcs.heartbeat_age(now)
+        for ep in self.endpoints:
+            ep.link.log_stats(lost, age)
+        if self._notices is not None:
+            for text in self._notices():
+                v.announce(text, Severity.ERROR)
+
+    def _report(self, reported: tuple[int, int]) -> tuple[int, int]:
+        st = self.pacer.stats
+        new_over, new_skip = st.overruns - reported[0], st.skipped - reported[1]
+        if new_over or new_skip:
+            text = (f"loop: {new_over} overruns, {new_skip} ticks skipped in {REPORT_PERIOD:g} s "
+                    f"(worst start {st.late_max * 1e3:.1f} ms late, longest tick {st.work_max * 1e3:.1f} ms)")
+            self.vehicle.announce(text, Severity.WARNING, "loop")
+        return st.overruns, st.skipped
+
+    def _shutdown(self, why: str) -> None:
+        v = self.vehicle
+        st = self.pacer.stats
+        v.rec.event(f"loop stats: {st.ticks} ticks, {st.overruns} overruns, {st.skipped} skipped, "
+                    f"p99 period error {st.percentile(99) * 1e3:.3f} ms, worst {st.late_max * 1e3:.3f} ms late")
+        final = v.shutdown_messages(why)
+        for ep in self.endpoints:
+            ep.link.send([*v.drain(), *final])
+        if self._close is not None:
+            self._close()
+        for ep in self.endpoints:
+            ep.link.close()
