@@ -80,7 +80,7 @@ def test_sigma_converges_to_constant_disturbance():
 
 def test_explicit_law_diverges_beyond_its_limit_where_implicit_does_not():
     p = defaults()
-    gamma = 3.0 * euler_gamma_limit({**p, "DEPTH_MAX": 0.0})
+    gamma = 3.0 * euler_gamma_limit({**p, "DEPTH_MAX": 0.0, "L1_WN": 0.5})
     _, z_euler = run_disturbed(EULER, gamma)
     l1, z_implicit = run_disturbed(IMPLICIT, gamma)
     assert not abs(z_euler) < 1.0
