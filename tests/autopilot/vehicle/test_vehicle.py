@@ -1,0 +1,212 @@
+"""The composed vehicle, in lockstep with the real SITL plant and real MAVLink frames (no sockets).
+
+A "GCS" here is an Encoder with the ground station's ids: its frames go through the vehicle's own
+FrameIntake exactly as they would arrive from a socket, and the vehicle's answers are read back.
+The link clock ``now`` advances with the ticks (real-time pacing is the runner's business).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import pytest
+
+from autopilot.mavlink.intake import FrameIntake
+from autopilot.mavlink.statustext import StatusTextJoiner
+from autopilot.mavlink.wire import Encoder, Message, mav
+from autopilot.vehicle.arming import MarginCheck
+from autopilot.vehicle.sitl_adapter import SitlAdapter
+from autopilot.vehicle.vehicle import Vehicle
+from autopilot.vocabulary.mission import MissionItem, encode, paper_trajectory
+from autopilot.vocabulary.modes import Mode
+from autopilot.vocabulary.params import defaults
+from sim.sitl import SitlHardware
+
+GCS_SYS, GCS_COMP = 255, 190
+
+
+class Bench:
+    """Vehicle + simulated hardware + a ground station's encoder, stepped tick by tick."""
+
+    def __init__(self, **params: float) -> None:
+        self.saved: list[dict[str, float]] = []
+        self.vehicle = Vehicle({**defaults(), **params}, rate_hz=100.0, margin_check=MarginCheck(threaded=False),
+                               persist=self.saved.append)
+        self.hw = SitlAdapter(SitlHardware(seed=1), self.vehicle.dt)
+        self.link = self.vehicle.new_link("test")
+        self.gcs = Encoder(GCS_SYS, GCS_COMP)
+        self.intake = FrameIntake()
+        self.now = 0.0
+        self.vehicle.start(0.0)
+        self.received: list[Message] = []
+
+    def send(self, msg: Message) -> list[Message]:
+        (decoded,) = self.intake.feed(self.gcs.pack(msg))
+        out = self.vehicle.handle(decoded, self.link, self.now)
+        self.received.extend(out)
+        self.received.extend(self.vehicle.drain())
+        return out
+
+    def run(self, seconds: float, every: Callable[[Bench], None] | None = None, heartbeat: bool = True) -> None:
+        v = self.vehicle
+        for k in range(round(seconds * v.rate_hz)):
+            self.now += v.dt
+            volts = v.tick(self.hw.read(), self.now)
+            self.hw.write(*volts)
+            if heartbeat and k % 100 == 0:
+                self.send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
+            self.received.extend(v.poll(self.now))
+            self.received.extend(v.drain())
+            if every is not None:
+                every(self)
+
+    def texts(self) -> list[str]:
+        """Every STATUSTEXT received, chunks joined."""
+        joiner = StatusTextJoiner()
+        texts = (joiner.feed(m) for m in self.received if m.get_msgId() == mav.MAVLINK_MSG_ID_STATUSTEXT)
+        return [t for t in texts if t is not None]
+
+    def command(self, command: int, *params: float) -> int:
+        p = [*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:7]
+        out = self.send(mav.MAVLink_command_long_message(1, 1, command, 0, *p))
+        acks = [m for m in out if m.get_msgId() == mav.MAVLINK_MSG_ID_COMMAND_ACK]
+        assert len(acks) == 1
+        return int(acks[0].result)
+
+    def arm(self) -> int:
+        return self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+
+    def set_mode(self, mode: Mode) -> int:
+        return self.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, int(mode))
+
+    def upload(self, items: list[MissionItem]) -> int:
+        out = self.send(mav.MAVLink_mission_count_message(1, 1, len(items), 0))
+        for it in items:
+            req = [m for m in out if m.get_msgId() == mav.MAVLINK_MSG_ID_MISSION_REQUEST_INT]
+            assert req and req[-1].seq == it.seq
+            out = self.send(mav.MAVLink_mission_item_int_message(
+                1, 1, it.seq, it.frame, it.command, it.current, it.autocontinue, it.param1, it.param2, it.param3,
+                it.param4, int(it.x), int(it.y), it.z, 0))
+        (ack,) = [m for m in out if m.get_msgId() == mav.MAVLINK_MSG_ID_MISSION_ACK]
+        return int(ack.type)
+
+    def param_set(self, name: str, value: float) -> list[Message]:
+        return self.send(mav.MAVLink_param_set_message(1, 1, name.encode(), value, mav.MAV_PARAM_TYPE_REAL32))
+
+    @property
+    def depth(self) -> float:
+        return float(self.hw.sim.world.plant.z)
+
+
+def test_heartbeat_says_submarine_ardupilot_with_the_mode_and_armed_flag() -> None:
+    b = Bench()
+    b.run(1.0)
+    out = b.vehicle.telemetry(b.link, b.now + 1.0)
+    (hb,) = [m for m in out if m.get_msgId() == mav.MAVLINK_MSG_ID_HEARTBEAT]
+    assert (hb.type, hb.autopilot, hb.custom_mode) == (mav.MAV_TYPE_SUBMARINE, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, 19)
+    assert hb.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    assert not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+    names = {m.name for m in out if m.get_msgId() == mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT}
+    assert names == {"THETA_HAT", "SIGMA_HAT", "U_A", "U_M", "U_PID", "FORCE"}
+
+
+def test_paper_trajectory_in_auto_follows_the_reference() -> None:
+    b = Bench()
+    assert b.upload(encode(paper_trajectory())) == mav.MAV_MISSION_ACCEPTED
+    b.run(0.5)
+    assert b.set_mode(Mode.AUTO) == mav.MAV_RESULT_ACCEPTED
+    assert b.arm() == mav.MAV_RESULT_ACCEPTED
+    errors: list[float] = []
+
+    def track(bench: Bench) -> None:
+        if bench.vehicle.t > 20.0:
+            errors.append(abs(bench.depth - bench.vehicle.reference.r))
+
+    b.run(200.0, track)
+    assert max(errors) < 0.02  # metres; about 7 mm over the full 410 s profile
+    assert sum(errors) / len(errors) < 0.003
+    reached = [m.seq for m in b.received if m.get_msgId() == mav.MAVLINK_MSG_ID_MISSION_ITEM_REACHED]
+    assert reached == [b.vehicle.missions.leg_seqs[0], b.vehicle.missions.leg_seqs[1]]
+
+
+def test_arming_is_refused_until_the_sensor_reads_and_with_inconsistent_gains() -> None:
+    b = Bench()
+    assert b.arm() == mav.MAV_RESULT_FAILED
+    assert any(t.startswith("PreArm: no depth reading yet") for t in b.texts())
+    b.run(0.2)
+    b.param_set("L1_WC", 200.0)  # each value valid, together too fast for 100 Hz
+    b.run(0.1)
+    assert b.arm() == mav.MAV_RESULT_FAILED
+    assert any("PreArm: L1_WC" in t for t in b.texts())
+    b.param_set("L1_WC", 2.0)
+    b.run(0.1)
+    assert b.arm() == mav.MAV_RESULT_ACCEPTED
+    assert b.vehicle.armed
+
+
+def test_parameter_changes_reach_the_controller_next_tick_and_are_persisted() -> None:
+    b = Bench()
+    b.run(0.1)
+    out = b.param_set("PID_KP", 12.5)
+    assert b.vehicle.controller.params["PID_KP"] == 8.0  # not before the next tick
+    b.run(0.01)
+    assert b.vehicle.controller.params["PID_KP"] == 12.5
+    assert b.saved[-1]["PID_KP"] == 12.5
+    # The accepted value goes to every link (outbox); the refusal only to the sender.
+    assert any(m.get_msgId() == mav.MAVLINK_MSG_ID_PARAM_VALUE and m.param_value == 12.5 for m in b.received)
+    assert out == []
+    out = b.param_set("PID_KP", math.nan)
+    (value,) = [m for m in out if m.get_msgId() == mav.MAVLINK_MSG_ID_PARAM_VALUE]
+    assert value.param_value == 12.5
+    assert any("PID_KP refused: NaN" in t for t in b.texts())
+    assert len(b.saved) == 1
+
+
+def test_gcs_heartbeat_loss_holds_depth() -> None:
+    b = Bench(FS_GCS_TIMEOUT=2.0)
+    b.run(1.0)
+    assert b.set_mode(Mode.MANUAL) == mav.MAV_RESULT_ACCEPTED
+    assert b.arm() == mav.MAV_RESULT_ACCEPTED
+    b.run(1.0)
+    b.run(2.5, heartbeat=False)
+    assert b.vehicle.mode is Mode.ALT_HOLD
+    assert any("Failsafe: GCS heartbeat lost" in t for t in b.texts())
+    b.run(0.5)
+    assert any("GCS heartbeat regained" in t for t in b.texts())
+
+
+def test_depth_limit_surfaces() -> None:
+    b = Bench()
+    b.run(0.5)
+    b.set_mode(Mode.GUIDED)
+    b.arm()
+    b.send(mav.MAVLink_set_position_target_local_ned_message(0, 1, 1, mav.MAV_FRAME_LOCAL_NED, 0b110111111011,
+                                                             0, 0, 1.2, 0, 0, 0, 0, 0, 0, 0, 0))
+    b.run(30.0)
+    assert b.depth == pytest.approx(1.2, abs=0.05)
+    b.param_set("DEPTH_MAX", 1.0)
+    b.run(1.0)
+    assert b.vehicle.mode is Mode.SURFACE
+    assert any("beyond DEPTH_MAX" in t for t in b.texts())
+    b.run(15.0)
+    assert b.depth < 0.2
+
+
+def test_modes_needing_a_mission_or_a_sensor_are_refused_with_a_reason() -> None:
+    b = Bench()
+    assert b.set_mode(Mode.ALT_HOLD) == mav.MAV_RESULT_DENIED
+    assert any("ALT_HOLD needs the depth sensor: no depth reading yet" in t for t in b.texts())
+    b.run(0.2)
+    assert b.set_mode(Mode.ALT_HOLD) == mav.MAV_RESULT_ACCEPTED
+    assert b.set_mode(Mode.AUTO) == mav.MAV_RESULT_DENIED
+    assert any("no mission loaded" in t for t in b.texts())
+
+
+def test_unsupported_commands_are_acknowledged_as_such() -> None:
+    b = Bench()
+    assert b.command(mav.MAV_CMD_NAV_TAKEOFF) == mav.MAV_RESULT_UNSUPPORTED
+    out = b.send(mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_REQUEST_MESSAGE, 0,
+                                                  mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0))
+    (ver,) = [m for m in out if m.get_msgId() == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION]
+    assert ver.capabilities & mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
