@@ -111,7 +111,7 @@ _TABLE: tuple[ParamSpec, ...] = (
               "l1", ADAPT_CHOICES),
     ParamSpec("L1_WC", F, 2.0, 0.05, 200.0, "rad/s", "Bandwidth omega_c of the low-pass filter C(s)", "l1"),
     ParamSpec("L1_WN", F, 0.3, 0.01, 20.0, "rad/s", "Natural frequency of the desired dynamics A_m", "l1"),
-    ParamSpec("L1_ZETA", F, 1.0, 0.1, 5.0, "", "Damping ratio of the desired dynamics A_m", "l1"),
+    ParamSpec("L1_ZETA", F, 2.0, 0.1, 5.0, "", "Damping ratio of the desired dynamics A_m", "l1"),
     ParamSpec("L1_Q", F, 1.0, 1e-3, 1e3, "", "Weight of the Lyapunov equation A_m'P + P A_m = -Q I", "l1"),
     ParamSpec("L1_THETA_MAX", F, 20.0, 0.0, 1e4, "N", "Projection bound |theta-hat| (damping uncertainty)", "l1"),
     ParamSpec("L1_SIGMA_MAX", F, 20.0, 0.0, 1e4, "N", "Projection bound |sigma-hat| (buoyancy and disturbance)",
