@@ -1,0 +1,315 @@
+"""``rov-sim``: headless mission runs of the SITL, batches and comparisons.
+
+    rov-sim scenarios
+    rov-sim run SCENARIO --controller pid|l1|extended --out DIR [--json] [--no-log]
+    rov-sim compare SCENARIO [--out DIR] [--json]
+    rov-sim batch SCENARIO --runs N --vary mass=0.3,damping=0.3,buoyancy=0.3 --seed S --out DIR
+
+SCENARIO is a shipped scenario's name (``rov-sim scenarios``) or a path to a TOML file. Errors are
+reported as one line on stderr with a non-zero exit status (2 for bad usage or input, 1 otherwise).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from autopilot.vocabulary import params as vocab
+from sim import scenario as scenario_mod
+from sim.metrics import METRIC_KEYS
+
+CONTROLLER_NAMES = ("pid", "l1", "extended")
+
+
+class CliError(Exception):
+    """An error for the user: printed as one line, exit status ``code``."""
+
+    def __init__(self, message: str, code: int = 2) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise CliError(f"{self.prog}: {message}")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="rov-sim", description="Headless SITL runs of the extended-L1 depth controller.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sub.add_parser("scenarios", help="list the shipped scenarios")
+
+    def common(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("scenario", help="shipped scenario name or path to a .toml file")
+        sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a controller parameter (repeatable)")
+        sp.add_argument("--seed", type=int, help="sensor-noise seed (default: the scenario's)")
+
+    r = sub.add_parser("run", help="run one scenario with one controller")
+    common(r)
+    r.add_argument("--controller", choices=CONTROLLER_NAMES, help="default: the scenario's")
+    r.add_argument("--out", type=Path, help="output directory (default: sim-out/SCENARIO-CONTROLLER)")
+    r.add_argument("--json", action="store_true", help="also print the metrics as JSON")
+    r.add_argument("--no-log", action="store_true", help="do not write DIR/run.mcap")
+    r.add_argument("--realtime", type=float, metavar="FACTOR",
+                   help="pace the run at FACTOR × real time (1 = wall clock)")
+
+    c = sub.add_parser("compare", help="run all three controllers and overlay them (Fig. 7)")
+    common(c)
+    c.add_argument("--out", type=Path, help="output directory (default: sim-out/SCENARIO-compare)")
+    c.add_argument("--json", action="store_true", help="also print the metrics as JSON")
+
+    b = sub.add_parser("batch", help="many runs with randomized plants; percentiles per controller")
+    b.add_argument("scenario", help="shipped scenario name or path to a .toml file")
+    b.add_argument("--runs", type=int, required=True, help="runs per controller")
+    b.add_argument("--vary", default="mass=0.3,damping=0.3,buoyancy=0.3",
+                   help="relative uniform variations, NAME=FRACTION,… (mass, damping, buoyancy)")
+    b.add_argument("--seed", type=int, default=1, help="seed of the plant draws; run i has sensor seed S + i")
+    b.add_argument("--out", type=Path, help="output directory (default: sim-out/SCENARIO-batch)")
+    b.add_argument("--controller", action="append", choices=CONTROLLER_NAMES,
+                   help="controller(s) to run (repeatable; default: all three)")
+    b.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a controller parameter (repeatable)")
+    b.add_argument("--mode", choices=("vectorized", "scalar"), default="vectorized",
+                   help="numpy arrays of runs (default) or one run at a time")
+    b.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                   help="worker processes (default: min(2, CPUs))")
+    b.add_argument("--decimate", type=int, default=5, help="metrics from every N-th tick (default 5 = 20 Hz)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        args = _parser().parse_args(argv)
+        return {"scenarios": _cmd_scenarios, "run": _cmd_run, "compare": _cmd_compare,
+                "batch": _cmd_batch}[args.command](args)
+    except CliError as exc:
+        print(f"rov-sim: error: {exc}" if not str(exc).startswith("rov-sim") else str(exc), file=sys.stderr)
+        return exc.code
+    except scenario_mod.ScenarioError as exc:
+        print(f"rov-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except (OSError, ValueError) as exc:
+        print(f"rov-sim: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("rov-sim: interrupted", file=sys.stderr)
+        return 130
+
+
+# --- helpers ----------------------------------------------------------------------------------
+
+def _overrides(items: Sequence[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise CliError(f"--set {item!r}: expected NAME=VALUE")
+        if name == "CTL_TYPE":
+            raise CliError("--set CTL_TYPE: choose the controller with --controller")
+        try:
+            out[name] = vocab.parse_value_for(name, text)
+        except vocab.ParamError as exc:
+            raise CliError(f"--set {exc}") from None
+    merged = vocab.defaults()
+    merged.update(out)
+    for err in vocab.validate_set(merged):
+        raise CliError(f"--set {err}")
+    return out
+
+
+def _jsonable(value: Any) -> Any:
+    """Metrics → JSON: numpy scalars to floats, NaN and infinities to null."""
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (int, float)) or hasattr(value, "item"):
+        f = float(value)
+        return f if math.isfinite(f) else None
+    return value
+
+
+def _metrics_json(metrics: dict[str, Any]) -> dict[str, Any]:
+    return {k: _jsonable(metrics[k]) for k in METRIC_KEYS}
+
+
+def _write_json(path: Path, data: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _out_dir(args: argparse.Namespace, sc: scenario_mod.Scenario, suffix: str) -> Path:
+    out = args.out if args.out is not None else Path("sim-out") / f"{sc.name}-{suffix}"
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out {out}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _fmt(x: Any, scale: float = 1.0, digits: int = 2) -> str:
+    return "—" if x is None or not math.isfinite(float(x)) else f"{float(x) * scale:.{digits}f}"
+
+
+def _metrics_lines(controller: str, m: dict[str, Any]) -> str:
+    recs = m["recoveries"]
+    rec_txt = ""
+    if recs:
+        vals = [r["recovery_s"] for r in recs]
+        finite = [v for v in vals if math.isfinite(v)]
+        mean = sum(finite) / len(finite) if len(finite) == len(vals) else math.nan
+        rec_txt = (f", recoveries {len(vals)}: mean {_fmt(mean, digits=1)} s, "
+                   f"worst {_fmt(max(vals) if len(finite) == len(vals) else math.nan, digits=1)} s")
+    return (f"{controller:>9}: settling {_fmt(m['settling_time_s'], digits=1)} s, "
+            f"overshoot {_fmt(m['overshoot_m'], 100)} cm, rms {_fmt(m['rms_error_m'], 100)} cm, "
+            f"rms on ramps {_fmt(m['rms_error_ramps_m'], 100)} cm, max {_fmt(m['max_error_m'], 100)} cm, "
+            f"lag {_fmt(m['lag_s'])} s, holding thrust {_fmt(m['holding_thrust_n'])} N{rec_txt} "
+            f"[{m['sim_s']:g} s simulated in {m['wall_s']:.2f} s]")
+
+
+# --- commands ---------------------------------------------------------------------------------
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    for name, path in scenario_mod.shipped().items():
+        try:
+            sc = scenario_mod.load(str(path))
+            print(f"{name:<20} {sc.duration_s:>6g} s  {sc.description}")
+        except scenario_mod.ScenarioError as exc:
+            print(f"{name:<20} (broken: {exc})")
+    return 0
+
+
+def _open_logger(out: Path, sc: scenario_mod.Scenario, controller: str) -> Any:
+    try:
+        from autopilot.log import RunLogger
+    except ImportError:  # the recorder is optional for the simulator
+        return None
+    path = out / "run.mcap"
+    if path.exists():
+        path.unlink()
+    return RunLogger(path=path, threaded=False, scenario=sc.name,
+                     plant_params={**asdict(sc.vehicle), **{f"sensor_{k}": v for k, v in asdict(sc.sensor).items()}},
+                     metadata={"controller": controller, "scenario_file": sc.source, "seed": sc.seed})
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from sim import report, runner
+
+    sc = scenario_mod.load(args.scenario)
+    params = _overrides(args.set)
+    controller = args.controller or sc.controller
+    if args.realtime is not None and not args.realtime > 0.0:
+        raise CliError("--realtime: FACTOR must be > 0")
+    out = _out_dir(args, sc, controller)
+    logger = None if args.no_log else _open_logger(out, sc, controller)
+    try:
+        res = runner.run(sc, controller, params=params, logger=logger, realtime=args.realtime, seed=args.seed)
+    finally:
+        if logger is not None:
+            logger.close()
+    data = _metrics_json(res.metrics)
+    _write_json(out / "metrics.json", data)
+    png = report.run_report(res, out / "report.png")
+    print(_metrics_lines(controller, res.metrics))
+    written = [str(out / "metrics.json"), str(png)] + ([str(out / "run.mcap")] if logger is not None else [])
+    print("wrote " + ", ".join(written))
+    if args.json:
+        print(json.dumps(data, indent=2))
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from sim import report, runner
+
+    sc = scenario_mod.load(args.scenario)
+    params = _overrides(args.set)
+    out = _out_dir(args, sc, "compare")
+    results = [runner.run(sc, c, params=params, seed=args.seed) for c in CONTROLLER_NAMES]
+    data = {r.controller: _metrics_json(r.metrics) for r in results}
+    _write_json(out / "metrics.json", data)
+    png = report.compare_report(results, out / "compare.png")
+    for r in results:
+        print(_metrics_lines(r.controller, r.metrics))
+    print(f"wrote {out / 'metrics.json'}, {png}")
+    if args.json:
+        print(json.dumps(data, indent=2))
+    return 0
+
+
+class _ProgressBar:
+    """A one-line progress bar on stderr (redrawn in place on a terminal, in steps otherwise)."""
+
+    def __init__(self, label: str, width: int = 30) -> None:
+        self.label, self.width = label, width
+        self.t0 = time.perf_counter()
+        self.tty = sys.stderr.isatty()
+        self._last = -1
+
+    def __call__(self, fraction: float) -> None:
+        pct = int(100 * min(max(fraction, 0.0), 1.0))
+        if pct == self._last or (not self.tty and pct % 25 and pct != 100):
+            return
+        self._last = pct
+        filled = self.width * pct // 100
+        line = (f"{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {pct:3d}% "
+                f"{time.perf_counter() - self.t0:6.1f} s")
+        print(("\r" + line) if self.tty else line, end="" if self.tty else "\n", file=sys.stderr, flush=True)
+
+    def done(self) -> None:
+        if self.tty:
+            print(file=sys.stderr, flush=True)
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from sim import batch
+
+    sc = scenario_mod.load(args.scenario)
+    params = _overrides(args.set)
+    if args.runs < 1:
+        raise CliError("--runs must be ≥ 1")
+    if args.workers < 1:
+        raise CliError("--workers must be ≥ 1")
+    if args.decimate < 1:
+        raise CliError("--decimate must be ≥ 1")
+    if args.seed < 0:
+        raise CliError("--seed must be ≥ 0")
+    try:
+        variation = batch.Variation.parse(args.vary)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    controllers = args.controller or list(CONTROLLER_NAMES)
+    out = _out_dir(args, sc, "batch")
+    scales = variation.draw(args.runs, args.seed)
+    seeds = [args.seed + i for i in range(args.runs)]
+    results = []
+    wall0 = time.perf_counter()
+    for c in controllers:
+        bar = _ProgressBar(f"{c:>9} × {args.runs}")
+        try:
+            results.append(batch.run_batch(sc, c, scales, seeds, mode=args.mode, workers=args.workers,
+                                           decimate=args.decimate, progress=bar, params=params))
+        finally:
+            bar.done()
+    wall = time.perf_counter() - wall0
+    print(f"{sc.name}: {args.runs} runs × {len(controllers)} controller(s), vary {args.vary}, seed {args.seed}, "
+          f"{args.mode} on {args.workers} process(es): {wall:.1f} s")
+    print(batch.percentile_table(results))
+    csv_path = batch.write_csv(results, out / "batch.csv")
+    print(f"wrote {csv_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
