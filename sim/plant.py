@@ -116,8 +116,8 @@ class Plant:
         g1, g2 = self._thrust_target(v1), self._thrust_target(v2)
         # Exact first-order lag: f(s) = g + (f0 − g) e^{−s/τ}, at s = 0, h/2, h; the heave force
         # τ_z = T1 f1 + T2 f2 follows the same law (both thrusters share τ_t).
-        tau_0 = self.heave
         tau_g = g1 + g2 if t1 == 1.0 and t2 == 1.0 else t1 * g1 + t2 * g2
+        tau_0 = self.heave if self.tau > 0.0 else tau_g  # τ_t = 0: the force follows at once
         d_tau = tau_0 - tau_g
         tau_h = tau_g + d_tau * eh
         tau_1 = tau_g + d_tau * ea
