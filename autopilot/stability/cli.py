@@ -23,7 +23,7 @@ from typing import NoReturn
 from autopilot.stability.margins import Margins
 from autopilot.stability.preview import LoopMargins, margins_for_params
 from autopilot.stability.tables import TABLE_TITLES, CaseResult, compute_cases
-from autopilot.vocabulary.params import PARAMS
+from autopilot.vocabulary.params import PARAMS, defaults, validate_set
 
 PROG = "rov-autopilot margins"
 
@@ -122,23 +122,27 @@ def format_rov(result: LoopMargins, source: str, pm_floor: float) -> str:
 
 
 def _rov_report(path: Path, as_json: bool, plot_dir: Path | None) -> int:
-    from autopilot.paramfile import load_param_file
+    from autopilot.paramstore import load_param_file
 
     try:
-        params = dict(load_param_file(path))
-    except (OSError, ValueError) as exc:
-        raise _UsageError(f"{path}: {exc}") from exc
+        params = load_param_file(path)  # ParamFileError (a ValueError) already names file and line
+    except ValueError as exc:
+        raise _UsageError(str(exc)) from exc
     try:
         result = margins_for_params(params)
     except ValueError as exc:
         raise _UsageError(f"{path}: {exc}") from exc
-    merged = {**{k: s.default for k, s in PARAMS.items()}, **params}
+    merged = defaults() | params
+    # Whole-set checks the vehicle applies before arming (each value alone is already valid).
+    notes = [str(e) for e in validate_set(merged)]
     if as_json:
         print(json.dumps({"params_file": str(path), "ctl_type": result.ctl_type, "rate_hz": result.rate_hz,
                           "continuous": _margins_json(result.continuous),
-                          "discrete": _margins_json(result.discrete)}, indent=2))
+                          "discrete": _margins_json(result.discrete), "warnings": notes}, indent=2))
     else:
         print(format_rov(result, str(path), merged["ARM_MARGIN_PM"]))
+        for note in notes:
+            print(f"  warning: {note}")
     if plot_dir is not None:
         from autopilot.stability.plots import write_rov_figure
         from autopilot.stability.rov import rov_loop_continuous

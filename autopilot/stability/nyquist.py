@@ -25,6 +25,8 @@ from autopilot.stability.margins import _Response, frequency_grid
 
 #: Largest turn of 1 + L between two samples of the contour before the interval is bisected.
 _MAX_TURN = math.pi / 4
+#: Largest step of L between samples, relative to 1 + |L| (keeps the plotted curve smooth).
+_MAX_STEP = 0.03
 _MAX_BISECT = 14
 
 
@@ -64,11 +66,14 @@ def _as_s(values: np.ndarray, dt: float | None) -> np.ndarray:
 
 
 def _refine(f: Callable[[np.ndarray], np.ndarray], w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Bisect (geometrically) every interval over which 1 + f turns by more than _MAX_TURN."""
+    """Bisect (geometrically) every interval over which 1 + f turns by more than _MAX_TURN (what the
+    encirclement count needs) or f moves by more than _MAX_STEP (what a smooth plot needs)."""
     vals = f(w)
     for _ in range(_MAX_BISECT):
-        turn = np.abs(np.angle((1.0 + vals[1:]) / (1.0 + vals[:-1])))
-        bad = np.nonzero(~(turn <= _MAX_TURN))[0]
+        with np.errstate(all="ignore"):
+            turn = np.abs(np.angle((1.0 + vals[1:]) / (1.0 + vals[:-1])))
+            step = np.abs(vals[1:] - vals[:-1]) / (1.0 + np.minimum(np.abs(vals[1:]), np.abs(vals[:-1])))
+        bad = np.nonzero(~((turn <= _MAX_TURN) & (step <= _MAX_STEP)))[0]
         if bad.size == 0:
             break
         mids = np.sqrt(w[bad] * w[bad + 1]) if w[0] > 0 else 0.5 * (w[bad] + w[bad + 1])

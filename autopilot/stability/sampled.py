@@ -119,6 +119,5 @@ def zoh_plant(params: Mapping[str, float]) -> ct.StateSpace:
 
 def rov_loop_discrete(params: Mapping[str, float]) -> ct.StateSpace:
     """L(z) = −K(z) P(z): the sampled loop broken at the thrust τ (same convention as the continuous one)."""
-    g = ct.interconnect([zoh_plant(params), sampled_controller(params)], inplist=["tau_in"],
-                        outlist=["tau"], name="G")
-    return ct.ss(-1.0 * g, name="L")
+    # A plain series connection plant → controller; ct.series is much cheaper than interconnect here.
+    return ct.ss(-1.0 * ct.series(zoh_plant(params), sampled_controller(params)), name="L")

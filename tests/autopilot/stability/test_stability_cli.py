@@ -70,3 +70,66 @@ def test_plot_into_a_file_is_refused(capsys, tmp_path):
 def test_help_exits_0(capsys):
     code, out, _ = run(capsys, "--help")
     assert code == 0 and "--params" in out
+
+
+def write(tmp_path, text, name="vehicle.parm"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_params_file_reports_continuous_and_sampled_margins(capsys, tmp_path):
+    path = write(tmp_path, "# slower loop\nLOOP_RATE_HZ 200\nPID_KP 10\n")
+    code, out, err = run(capsys, "--params", str(path))
+    assert code == 0 and err == ""
+    assert str(path) in out
+    assert "continuous" in out and "sampled 200 Hz" in out and "UNSTABLE" not in out
+
+
+def test_params_file_json_matches_the_preview(capsys, tmp_path):
+    from autopilot.stability.preview import margins_for_params
+
+    path = write(tmp_path, "LOOP_RATE_HZ 200\nPID_KP 10\n")
+    code, out, _ = run(capsys, "--params", str(path), "--json")
+    assert code == 0
+    doc = json.loads(out)
+    expected = margins_for_params({"LOOP_RATE_HZ": 200, "PID_KP": 10})
+    assert doc["rate_hz"] == 200 and doc["ctl_type"] == 2 and doc["warnings"] == []
+    assert doc["discrete"]["pm_deg"] == expected.discrete.pm_deg
+    assert doc["continuous"]["gm_db"] == expected.continuous.gm_db
+    assert doc["discrete"]["stable"] is True
+
+
+def test_unstable_params_file_exits_1_and_says_so(capsys, tmp_path):
+    code, out, _ = run(capsys, "--params", str(write(tmp_path, "PID_KP 5000\n")))
+    assert code == 1 and "UNSTABLE" in out
+
+
+def test_params_file_that_the_vehicle_would_refuse_is_flagged(capsys, tmp_path):
+    path = write(tmp_path, "LOOP_RATE_HZ 20\nL1_WC 60\nPID_D_FC 1\n")
+    _, out, _ = run(capsys, "--params", str(path))
+    assert "warning: L1_WC" in out
+
+
+@pytest.mark.parametrize("text, problem", [
+    ("PID_KP 20\nNOT_A_PARAM 1\n", ":2: unknown parameter NOT_A_PARAM"),
+    ("PID_KP fast\n", ":1: PID_KP: 'fast' is not a number"),
+    ("PID_KP -3\n", ":1: PID_KP:"),
+    ("PID_KP\n", ":1:"),
+])
+def test_bad_params_file_exits_2_with_one_line(capsys, tmp_path, text, problem):
+    path = write(tmp_path, text)
+    code, out, err = run(capsys, "--params", str(path))
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1
+    assert err.startswith("rov-autopilot margins: error: ") and f"{path}{problem}" in err
+
+
+def test_missing_params_file_exits_2(capsys, tmp_path):
+    code, _, err = run(capsys, "--params", str(tmp_path / "absent.parm"))
+    assert code == 2 and "cannot read" in err and len(err.strip().splitlines()) == 1
+
+
+def test_params_plot_writes_the_rov_nyquist_plot(capsys, tmp_path):
+    code, _, _ = run(capsys, "--params", str(write(tmp_path, "PID_KP 10\n")), "--plot", str(tmp_path / "p"))
+    assert code == 0 and (tmp_path / "p" / "rov-nyquist.png").read_bytes()[:4] == b"\x89PNG"
