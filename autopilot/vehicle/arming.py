@@ -9,17 +9,22 @@ Arming is refused, with every reason told to the operator, when
   parameters in force, :mod:`autopilot.stability`), or the closed loop is unstable,
 * the vehicle is deeper than DEPTH_MAX, or AUTO is selected without a mission to fly.
 
-The margin takes tens of milliseconds to compute — several ticks — and its libraries seconds to
-import, so :class:`MarginCheck` runs it on a worker thread whenever the parameter version changes;
-the pre-arm check reads the last result ("stability check still running" until there is one).
+The margin takes tens of milliseconds to compute — several ticks — and its libraries (python-control,
+scipy.signal) seconds to import, so :class:`MarginCheck` runs it in a child process whenever the
+parameter version changes; the pre-arm check reads the last result ("stability check still
+running" until there is one).
 """
 
 from __future__ import annotations
 
 import math
-import threading
+import multiprocessing
+import signal
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from typing import Any
 
 from autopilot.vocabulary.modes import Mode
 from autopilot.vocabulary.params import validate_set
@@ -45,53 +50,96 @@ def sampled_phase_margin(params: Mapping[str, float]) -> tuple[float, bool]:
     return float(m.pm_deg), bool(m.stable)
 
 
-class MarginCheck:
-    """Computes the margin of each parameter version on a daemon thread; never blocks the caller."""
+def _compute(fn: MarginFn, version: int, params: Mapping[str, float]) -> MarginResult:
+    try:
+        pm, stable = fn(params)
+        return MarginResult(version, pm, stable)
+    except Exception as exc:  # a numerical failure must refuse arming, not end the check
+        return MarginResult(version, math.nan, False, f"{type(exc).__name__}: {exc}")
 
-    def __init__(self, margin_fn: MarginFn = sampled_phase_margin, threaded: bool = True) -> None:
+
+def _worker(conn: Connection, fn: MarginFn) -> None:
+    """The margin process: one request in, one result out, until the vehicle closes the pipe."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the vehicle's to handle
+    while True:
+        try:
+            version, params = conn.recv()
+        except (EOFError, OSError):
+            return
+        conn.send(_compute(fn, version, params))
+
+
+class MarginCheck:
+    """The phase margin of each parameter version, computed without ever blocking the loop.
+
+    ``process=True`` (the vehicle) runs the computation in a child process forked at construction:
+    neither its imports nor its arithmetic ever hold the loop's interpreter, and the margin is
+    ready as soon as the other CPU core has done it. Create it before starting threads. The child
+    ends when the pipe closes (:meth:`close`, or the vehicle process ending in any way).
+    ``process=False`` computes synchronously in :meth:`request` (tests, tools).
+    """
+
+    def __init__(self, margin_fn: MarginFn = sampled_phase_margin, process: bool = True) -> None:
         self._fn = margin_fn
-        self._threaded = threaded
-        self._lock = threading.Lock()
-        self._wanted: tuple[int, dict[str, float]] | None = None
         self._result: MarginResult | None = None
-        self._wake = threading.Event()
-        self._thread: threading.Thread | None = None
-        if threaded:
-            # The numerics (python-control, scipy.signal: about 2 s to import) load on the worker,
-            # so the vehicle is on the link at once; arming waits for the first result.
-            self._thread = threading.Thread(target=self._run, name="margin-check", daemon=True)
-            self._thread.start()
+        self._conn: Connection | None = None
+        self._proc: Any = None
+        self._busy = False
+        self._wanted: tuple[int, dict[str, float]] | None = None
+        if process:
+            ctx = multiprocessing.get_context("fork")
+            self._conn, child = ctx.Pipe()
+            self._proc = ctx.Process(target=_worker, args=(child, margin_fn), name="margin-check", daemon=True)
+            self._proc.start()
+            child.close()
 
     def request(self, version: int, params: Mapping[str, float]) -> None:
-        with self._lock:
-            self._wanted = (version, dict(params))
-        if self._threaded:
-            self._wake.set()
-        else:
-            self._compute_pending()
+        """Ask for the margin of ``params`` (a newer request replaces one not yet started)."""
+        if self._conn is None:
+            self._result = _compute(self._fn, version, params)
+            return
+        self._wanted = (version, dict(params))
+        self._pump()
+
+    def _pump(self) -> None:
+        conn = self._conn
+        if conn is None:
+            return
+        try:
+            while self._busy and conn.poll():
+                self._result = conn.recv()
+                self._busy = False
+            if not self._busy and self._wanted is not None:
+                conn.send(self._wanted)
+                self._wanted, self._busy = None, True
+        except (EOFError, OSError) as exc:
+            self._result = MarginResult(-1, math.nan, False, f"margin process ended: {exc}")
+            self._conn = None
 
     def result(self, version: int) -> MarginResult | None:
-        """The result for ``version``, or None while it is being computed."""
+        """The result for ``version``, or None while it is being computed (never blocks)."""
+        self._pump()
         r = self._result
+        if r is not None and r.version == -1:
+            return MarginResult(version, r.pm_deg, r.stable, r.error)
         return r if r is not None and r.version == version else None
 
-    def _run(self) -> None:
-        while True:
-            self._wake.wait()
-            self._wake.clear()
-            self._compute_pending()
+    def wait(self, version: int, timeout: float) -> MarginResult | None:
+        """Block until the result for ``version`` is in (tools and tests, never the loop)."""
+        deadline = time.monotonic() + timeout
+        while (r := self.result(version)) is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        return r
 
-    def _compute_pending(self) -> None:
-        with self._lock:
-            job, self._wanted = self._wanted, None
-        if job is None:
-            return
-        version, params = job
-        try:
-            pm, stable = self._fn(params)
-            self._result = MarginResult(version, pm, stable)
-        except Exception as exc:
-            self._result = MarginResult(version, math.nan, False, f"{type(exc).__name__}: {exc}")
+    def close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+        if self._proc is not None:
+            # Nothing in the child is worth waiting for (it may be in the middle of an import).
+            self._proc.terminate()
+            self._proc.join(1.0)
+            self._proc = None
 
 
 def prearm_failures(*, params: Mapping[str, float], sensor_reason: str, depth: float | None,

@@ -128,6 +128,10 @@ def _run(args: argparse.Namespace) -> int:
     signing = _signing(args.signing_key)
     hardware = _sitl_hardware(args, 1.0 / rate)
 
+    from autopilot.vehicle.arming import MarginCheck
+
+    margins = MarginCheck()  # forks its worker: before any thread of ours starts
+
     logger = None
     if not args.no_log:
         from autopilot.log.writer import DEFAULT_LOG_DIR, RunLogger
@@ -139,10 +143,10 @@ def _run(args: argparse.Namespace) -> int:
                                          "speedup": args.speedup, "links": args.link or [DEFAULT_LINK],
                                          "params_file": str(params_path)})
         except OSError as exc:
+            margins.close()
             raise UsageError(f"log directory {args.log_dir or DEFAULT_LOG_DIR}: {exc.strerror or exc}") from None
 
     from autopilot.log.writer import git_commit
-    from autopilot.vehicle.arming import MarginCheck
     from autopilot.vehicle.loop import Endpoint, Runner
     from autopilot.vehicle.vehicle import Vehicle
 
@@ -150,7 +154,7 @@ def _run(args: argparse.Namespace) -> int:
     endpoints: list[Endpoint] = []
     try:
         vehicle = Vehicle(values, rate_hz=rate, sysid=sysid, depth_range=hardware.depth_range, recorder=logger,
-                          margin_check=MarginCheck(), persist=saver.submit, param_source=source,
+                          margin_check=margins, persist=saver.submit, param_source=source,
                           git_hash=git_commit()[0] or "")
         vehicle.truth = hardware.truth
         for conn in args.link or [DEFAULT_LINK]:
@@ -160,12 +164,14 @@ def _run(args: argparse.Namespace) -> int:
         for ep in endpoints:
             ep.link.close()
         saver.close()
+        margins.close()
         if logger is not None:
             logger.close()
         raise UsageError(str(err)) from None
 
     def close() -> None:
         saver.close()
+        margins.close()
         if logger is not None:
             logger.close()
 

@@ -119,7 +119,7 @@ class Vehicle:
         self.texts = StatusTexts()
         self.rec: Recorder = recorder or NullRecorder()
         self._persist = persist
-        self._margins = margin_check or MarginCheck(threaded=False)
+        self._margins = margin_check or MarginCheck(process=False)
         self._telemetry_rates = telemetry_rates
         self._max_rate_hz = max_rate_hz
         self._git_hash = git_hash
@@ -340,8 +340,9 @@ class Vehicle:
         self._announced_surface = False
         z = self.depth_estimate
         self.reference.enter(mode, self.t, z if z is not None else 0.0)
-        self.snapshot.mode, self.snapshot.armed = mode, self.armed
-        self.outbox.append(telemetry.heartbeat(self.snapshot))  # clients believe the next heartbeat
+        s = self.snapshot
+        s.mode, s.armed, s.failsafe = mode, self.armed, self.failsafes.any_active
+        self.outbox.append(telemetry.heartbeat(s))  # clients believe the next heartbeat
         if mode is not previous:
             self.rec.event(f"mode {previous.name} -> {mode.name}")
 

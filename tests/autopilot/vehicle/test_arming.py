@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 from autopilot.vehicle.arming import MarginCheck, MarginResult, prearm_failures, sampled_phase_margin
 from autopilot.vocabulary.modes import Mode
 from autopilot.vocabulary.params import defaults
@@ -38,12 +36,16 @@ def test_default_gains_have_the_margin_the_floor_asks_for() -> None:
     assert stable and pm > defaults()["ARM_MARGIN_PM"]
 
 
-def test_margin_check_runs_off_thread_per_parameter_version() -> None:
+def test_margin_check_runs_in_a_child_process_per_parameter_version() -> None:
     check = MarginCheck()
-    check.request(7, defaults())
-    deadline = time.monotonic() + 10.0
-    while check.result(7) is None and time.monotonic() < deadline:
-        time.sleep(0.01)
-    r = check.result(7)
-    assert r is not None and r.stable and r.pm_deg > 30.0
-    assert check.result(8) is None
+    try:
+        check.request(7, defaults())
+        assert check.result(7) is None  # never blocks: the answer comes later
+        r = check.wait(7, 20.0)
+        assert r is not None and r.stable and r.pm_deg > 30.0
+        assert check.result(8) is None
+        check.request(8, {**defaults(), "L1_WN": 20.0})
+        r8 = check.wait(8, 20.0)
+        assert r8 is not None and (not r8.stable or r8.pm_deg < r.pm_deg)
+    finally:
+        check.close()

@@ -31,7 +31,7 @@ class Bench:
 
     def __init__(self, **params: float) -> None:
         self.saved: list[dict[str, float]] = []
-        self.vehicle = Vehicle({**defaults(), **params}, rate_hz=100.0, margin_check=MarginCheck(threaded=False),
+        self.vehicle = Vehicle({**defaults(), **params}, rate_hz=100.0, margin_check=MarginCheck(process=False),
                                persist=self.saved.append)
         self.hw = SitlAdapter(SitlHardware(seed=1), self.vehicle.dt)
         self.link = self.vehicle.new_link("test")
