@@ -245,10 +245,18 @@ TABLE_ROWS = (
 
 
 def percentile_table(results: Sequence[BatchResult]) -> str:
-    """Per controller and metric: p5 / p50 / p95 and the share of runs where it is undefined."""
-    head = f"{'metric':<20}{'controller':<10}" + "".join(f"{'p' + str(q):>10}" for q in PERCENTILES) + f"{'n/a':>7}"
+    """Per controller and metric: p5 / p50 / p95 of the finite values, and how many runs had none.
+
+    ``n/a`` counts runs where the metric is undefined (NaN: e.g. no disturbance to recover from,
+    never settled), ``never`` runs that did not recover from some disturbance (infinite recovery).
+    Metrics undefined for every run of every controller are left out.
+    """
+    head = (f"{'metric':<20}{'controller':<10}" + "".join(f"{'p' + str(q):>10}" for q in PERCENTILES)
+            + f"{'n/a':>6}{'never':>7}")
     lines = [head, "-" * len(head)]
     for key, label, factor, fmt in TABLE_ROWS:
+        if all(np.isnan(res.summary[key]).all() for res in results):
+            continue
         for res in results:
             v = res.summary[key] * factor
             finite = v[np.isfinite(v)]
@@ -256,8 +264,8 @@ def percentile_table(results: Sequence[BatchResult]) -> str:
                 cells = "".join(f"{fmt.format(x):>10}" for x in np.percentile(finite, PERCENTILES))
             else:
                 cells = "".join(f"{'—':>10}" for _ in PERCENTILES)
-            missing = v.size - finite.size
-            lines.append(f"{label:<20}{res.controller:<10}{cells}{missing:>7}")
+            lines.append(f"{label:<20}{res.controller:<10}{cells}{int(np.isnan(v).sum()):>6}"
+                         f"{int(np.isinf(v).sum()):>7}")
     return "\n".join(lines)
 
 

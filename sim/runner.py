@@ -110,8 +110,8 @@ def run(scenario: Scenario, controller: str | None = None, *, params: Mapping[st
     plant, schedule = world.plant, world.schedule
     events = schedule.events
 
-    cols: list[list[float]] = [[] for _ in TRACE_FIELDS[1:]]
-    ap = [c.append for c in cols]
+    rows: list[tuple[float, ...]] = []
+    keep = rows.append
     inp = ControlInputs(0.0, 0.0)
     measure, sample, step, wstep = world.measure, traj.sample, ctl.step, world.step
     attitude = schedule.attitude.moving
@@ -128,10 +128,9 @@ def run(scenario: Scenario, controller: str | None = None, *, params: Mapping[st
         if attitude:
             inp.roll, inp.pitch = world.roll_pitch()
         out = step(inp)
-        if record:
-            ap[0](r), ap[1](rd), ap[2](plant.z), ap[3](y), ap[4](plant.f1), ap[5](plant.f2)
-            ap[6](out.volts1), ap[7](out.volts2), ap[8](out.theta_hat), ap[9](out.sigma_hat)
-            ap[10](out.u_a), ap[11](out.u_m), ap[12](out.u_pid)
+        if record:  # one tuple per tick, in TRACE_FIELDS order after t
+            keep((r, rd, plant.z, y, plant.f1, plant.f2, out.volts1, out.volts2, out.theta_hat, out.sigma_hat,
+                  out.u_a, out.u_m, out.u_pid))
         if logger is not None:
             ev_i = _log_tick(logger, k, t, h, inp, out, world, t0_ns, events, ev_i, p)
         wstep((out.volts1, out.volts2), h)
@@ -144,8 +143,8 @@ def run(scenario: Scenario, controller: str | None = None, *, params: Mapping[st
     trace = None
     m: dict[str, Any] = {}
     if record:
-        arrays = [np.arange(n_ticks) * h] + [np.asarray(c, dtype=float) for c in cols]
-        trace = Trace(*arrays)
+        table = np.array(rows, dtype=float).reshape(n_ticks, len(TRACE_FIELDS) - 1)
+        trace = Trace(np.arange(n_ticks) * h, *table.T.copy())
         m = metrics_mod.compute(trace.t, trace.ref, trace.ref_rate, trace.depth, trace.thrust, traj,
                                 [te for te, _ in events])
     m["sim_s"] = n_ticks * h

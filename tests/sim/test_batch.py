@@ -58,7 +58,7 @@ def test_table_and_csv_cover_every_run_and_controller(tmp_path):
     scales, seeds = VARY.draw(3, 1), [1, 2, 3]
     results = [batch.run_vectorized(SHORT, c, scales, seeds) for c in ("pid", "extended")]
     table = batch.percentile_table(results)
-    assert "p50" in table and table.count("extended") == len(batch.TABLE_ROWS)
+    assert "p50" in table and table.count("extended") == len(batch.TABLE_ROWS)  # SHORT has an impact
     rows = batch.write_csv(results, tmp_path / "b.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 3
     assert rows[0].startswith("controller,run,seed,buoyancy_scale,damping_scale,mass_scale,settling_time_s")
