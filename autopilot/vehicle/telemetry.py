@@ -95,7 +95,8 @@ def _finite(x: float, default: float = 0.0) -> float:
 
 
 def sys_status(s: Snapshot) -> Message:
-    health = _SENSORS if s.sensor_healthy else _SENSORS & ~_DEPTH_SENSOR
+    # GEOFENCE healthy = "no fence breached", as ArduPilot reports it (MAVProxy announces a breach otherwise).
+    health = (_SENSORS if s.sensor_healthy else _SENSORS & ~_DEPTH_SENSOR) | mav.MAV_SYS_STATUS_GEOFENCE
     u16 = 0xFFFF
     return mav.MAVLink_sys_status_message(
         _SENSORS, _SENSORS, health, min(1000, int(s.load * 1000)), u16, -1, -1,

@@ -39,7 +39,7 @@ from autopilot.mavlink.statustext import Severity, StatusTexts
 from autopilot.mavlink.telemetry import DEFAULT_RATES, TelemetryScheduler
 from autopilot.mavlink.version import autopilot_version
 from autopilot.mavlink.wire import Message, addressed_to, mav
-from autopilot.vehicle import telemetry
+from autopilot.vehicle import ftp, telemetry
 from autopilot.vehicle.arming import MarginCheck, prearm_failures
 from autopilot.vehicle.failsafe import Action, FailsafeEvent, Failsafes
 from autopilot.vehicle.hardware import SensorReading
@@ -129,6 +129,7 @@ class Vehicle:
             mav.MAVLINK_MSG_ID_MANUAL_CONTROL: self._on_manual_control,
             mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED: self._on_position_target,
             mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: self._on_position_target,
+            mav.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL: self._on_ftp,
         }
 
         self.params = ParamServer(params, texts=self.texts)
@@ -445,6 +446,10 @@ class Vehicle:
         return out
 
     # --- messages other than the protocol machines' --------------------------------------------
+
+    def _on_ftp(self, msg: Message) -> list[Message]:
+        answer = ftp.reply(msg)
+        return [answer] if answer is not None else []
 
     def _on_manual_control(self, msg: Message) -> list[Message]:
         self.reference.set_stick(float(msg.z))
