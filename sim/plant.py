@@ -45,9 +45,9 @@ class Plant:
     B − W; with ``ops=ARRAY`` they are arrays of length ``n`` (one vehicle per element).
     """
 
-    __slots__ = ("_cache_dt", "_ea", "_eh", "buoy", "buoyancy_delta", "current", "d_lin", "d_quad", "db",
-                 "dl_m", "dq_m", "f1", "f2", "f_ext", "heave", "inv_m", "j", "k", "n", "neg_buoy_m", "ops",
-                 "t1", "t2", "tau", "vehicle", "vmax", "w", "z")
+    __slots__ = ("_cache_dt", "_ea", "_eh", "_lagged", "_unit_t", "buoy", "buoyancy_delta", "current",
+                 "d_lin", "d_quad", "db", "dl_m", "dq_m", "f1", "f2", "f_ext", "heave", "inv_m", "j", "k", "n",
+                 "neg_buoy_m", "ops", "t1", "t2", "tau", "vehicle", "vmax", "w", "z")
 
     def __init__(self, vehicle: Vehicle = AC_ROV, ops: Ops = SCALAR, n: int | None = None,
                  mass_scale: Any = 1.0, damping_scale: Any = 1.0, buoyancy_scale: Any = 1.0) -> None:
@@ -68,6 +68,8 @@ class Plant:
         self.neg_buoy_m = -self.buoy * self.inv_m  # J (W − B) / M_z at J = 1
         self.k, self.t1, self.t2 = vehicle.thruster_k, vehicle.thruster_t1, vehicle.thruster_t2
         self.vmax, self.db, self.tau = vehicle.thruster_vmax, vehicle.thruster_deadband_v, vehicle.thruster_tau_s
+        self._unit_t = self.t1 == 1.0 and self.t2 == 1.0
+        self._lagged = self.tau > 0.0
         self._cache_dt = -1.0
         self._ea = self._eh = 0.0
         self.reset()
@@ -112,12 +114,13 @@ class Plant:
             self._ea = math.exp(-dt / self.tau) if self.tau > 0.0 else 0.0
             self._eh = math.exp(-0.5 * dt / self.tau) if self.tau > 0.0 else 0.0
         ea, eh = self._ea, self._eh
-        t1, t2 = self.t1, self.t2
-        g1, g2 = self._thrust_target(v1), self._thrust_target(v2)
+        scalar = self.n is None
+        g1 = self._thrust_target(v1)
+        g2 = g1 if scalar and v2 == v1 else self._thrust_target(v2)
         # Exact first-order lag: f(s) = g + (f0 − g) e^{−s/τ}, at s = 0, h/2, h; the heave force
         # τ_z = T1 f1 + T2 f2 follows the same law (both thrusters share τ_t).
-        tau_g = g1 + g2 if t1 == 1.0 and t2 == 1.0 else t1 * g1 + t2 * g2
-        tau_0 = self.heave if self.tau > 0.0 else tau_g  # τ_t = 0: the force follows at once
+        tau_g = g1 + g2 if self._unit_t else self.t1 * g1 + self.t2 * g2
+        tau_0 = self.heave if self._lagged else tau_g  # τ_t = 0: the force follows at once
         d_tau = tau_0 - tau_g
         tau_h = tau_g + d_tau * eh
         tau_1 = tau_g + d_tau * ea
@@ -151,7 +154,10 @@ class Plant:
         k4 = c1 - (dl + dq * abs(wr)) * wr
         w = w0 + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
         z = z0 + (h / 6.0 * j) * (w0 + 2.0 * (w2 + w3) + w4)
-        self._surface(z, w)
+        if scalar and z >= 0.0:  # the usual case, without a call
+            self.z, self.w = z, w
+        else:
+            self._surface(z, w)
 
     def _surface(self, z: Any, w: Any) -> None:
         """The vehicle cannot leave the water: z ≥ 0, and at the surface no upward speed."""

@@ -21,7 +21,7 @@ from sim.vehicle import AC_ROV, AC_ROV_SENSOR, DepthSensor, Vehicle
 class World:
     """Plant, sensor and disturbance schedule sharing one simulated clock."""
 
-    __slots__ = ("_steps", "_t", "plant", "schedule", "sensor", "start_depth")
+    __slots__ = ("_t", "plant", "schedule", "sensor", "start_depth")
 
     def __init__(self, vehicle: Vehicle = AC_ROV, sensor: DepthSensor = AC_ROV_SENSOR,
                  schedule: DisturbanceSchedule | None = None, faults: Sequence[SensorFault] = (),
@@ -39,7 +39,6 @@ class World:
         self.sensor.reset(seed)
         self.schedule.reset()
         self._t = 0.0
-        self._steps = 0
 
     @property
     def t(self) -> float:
@@ -61,4 +60,3 @@ class World:
             schedule.apply(self.plant, self._t, dt)
         self.plant.step(u[0], u[1], dt)
         self._t += dt
-        self._steps += 1
