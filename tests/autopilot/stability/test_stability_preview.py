@@ -24,7 +24,7 @@ def test_default_preset_is_stable_with_sensible_margins():
 
 
 def test_fast_enough_for_a_live_preview():
-    # Budget: 50 ms on an idle machine (about 12 ms measured, see docs/stability.md). The bound here
+    # Budget: 50 ms on an idle machine (about 14 ms measured, see docs/stability.md). The bound here
     # leaves 3x for a loaded test machine; the best of 5 CPU times filters out scheduling noise.
     p = defaults()
     margins_for_params(p)
