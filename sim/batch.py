@@ -178,8 +178,8 @@ def run_batch(scenario: Scenario, controller: str, scales: Mapping[str, np.ndarr
         return run_scalar(scenario, controller, scales, seeds, progress=progress, params=params)
     wall0 = time.perf_counter()
     bounds = np.linspace(0, n, workers + 1).round().astype(int)
-    methods = mp.get_all_start_methods()
-    ctx = mp.get_context("fork" if "fork" in methods else "spawn")
+    # fork starts workers in milliseconds; spawn (elsewhere) re-imports numpy and the package.
+    ctx: Any = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     out = ctx.Queue()
     procs = []
     shares = {}

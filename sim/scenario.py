@@ -136,7 +136,8 @@ class _Validator:
     def fail(self, key: str, problem: str) -> ScenarioError:
         return ScenarioError(f"{self.source}: {key}: {problem}")
 
-    def table(self, value: Any, key: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
+    def table(self, value: Any, key: str, allowed: set[str],
+              required: frozenset[str] | set[str] = frozenset()) -> dict:
         if not isinstance(value, dict):
             raise self.fail(key, f"must be a table, got {_tname(value)}")
         for k in value:
