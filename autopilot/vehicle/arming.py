@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import Any
 
+from autopilot.vehicle.pacing import normal_priority
 from autopilot.vocabulary.modes import Mode
 from autopilot.vocabulary.params import validate_set
 
@@ -61,6 +62,7 @@ def _compute(fn: MarginFn, version: int, params: Mapping[str, float]) -> MarginR
 def _worker(conn: Connection, fn: MarginFn) -> None:
     """The margin process: one request in, one result out, until the vehicle closes the pipe."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the vehicle's to handle
+    normal_priority()  # never compete with the loop, whatever the parent's scheduling
     while True:
         try:
             version, params = conn.recv()

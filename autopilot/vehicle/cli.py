@@ -18,9 +18,12 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from autopilot.vocabulary.params import ParamError, validate
+
+if TYPE_CHECKING:
+    from autopilot.vehicle.loop import Runner
 
 PROG = "rov-autopilot"
 USAGE_ERROR = 2
@@ -100,17 +103,25 @@ def _checked(name: str, value: float, option: str) -> float:
         raise UsageError(f"{option}: {err.reason}") from None
 
 
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    """Parsed and cross-checked options; raises :class:`UsageError`."""
+    args = build_parser().parse_args(list(argv))
+    _check_args(args)
+    return args
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
-        args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
-        _check_args(args)
-        return _run(args)
+        args = parse_args(sys.argv[1:] if argv is None else argv)
+        runner = assemble(args)
     except UsageError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return USAGE_ERROR
+    return runner.run(args.duration)
 
 
-def _run(args: argparse.Namespace) -> int:
+def assemble(args: argparse.Namespace) -> Runner:
+    """Build the whole vehicle from the options (raises :class:`UsageError`); ``run()`` starts it."""
     from autopilot.paramstore import ParamFileError, ParamStore
     from autopilot.vehicle.links import DEFAULT_LINK, Link, LinkError
     from autopilot.vehicle.persist import ParamSaver, default_params_path
@@ -179,7 +190,7 @@ def _run(args: argparse.Namespace) -> int:
     where = f"log {logger.path}" if logger is not None else "no log"
     print(f"{PROG}: sysid {sysid}, {rate:g} Hz x{args.speedup:g}, links {', '.join(ep.link.name for ep in endpoints)}, "
           f"params {params_path}, {where}", file=sys.stderr, flush=True)
-    return runner.run(args.duration)
+    return runner
 
 
 def _sitl_hardware(args: argparse.Namespace, dt: float) -> Any:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import gc
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,7 +31,7 @@ from types import FrameType
 from autopilot.mavlink.statustext import Severity
 from autopilot.vehicle.hardware import Hardware
 from autopilot.vehicle.links import Link
-from autopilot.vehicle.pacing import DEFAULT_SPIN, HybridWait, Pacer, reduce_timer_slack
+from autopilot.vehicle.pacing import DEFAULT_SPIN, HybridWait, Pacer, realtime_priority, reduce_timer_slack
 from autopilot.vehicle.vehicle import LinkState, Vehicle
 
 #: Wall seconds between I/O passes in fast time (real time: every tick).
@@ -56,7 +57,7 @@ class Runner:
     def __init__(self, vehicle: Vehicle, hardware: Hardware, endpoints: list[Endpoint], *,
                  speedup: float = 1.0, spin: float = DEFAULT_SPIN, close: Callable[[], object] | None = None,
                  on_tick: Callable[[float, float], None] | None = None,
-                 notices: Callable[[], list[str]] | None = None) -> None:
+                 notices: Callable[[], list[str]] | None = None, rt_priority: int = 50) -> None:
         if not speedup > 0:
             raise ValueError(f"speedup must be > 0, got {speedup!r}")
         self.vehicle = vehicle
@@ -67,8 +68,11 @@ class Runner:
         self.pacer = Pacer(self.period, HybridWait(spin=min(spin, self.period)))
         self.io_period = self.period if self.period >= IO_PERIOD else IO_PERIOD
         self._close = close
-        self._on_tick = on_tick
+        self.on_tick = on_tick
         self._notices = notices
+        #: SCHED_FIFO priority of the loop thread in real time (0 = leave the scheduler alone).
+        self.rt_priority = rt_priority
+        self.realtime = False
         self._stop_reason: str | None = None
 
     def stop(self, why: str) -> None:
@@ -85,6 +89,16 @@ class Runner:
         switch = sys.getswitchinterval()
         sys.setswitchinterval(SWITCH_INTERVAL)
         reduce_timer_slack()
+        self.realtime = False
+        if self.speedup == 1.0 and self.rt_priority:
+            # Real time only: in fast time the loop never sleeps, and a busy real-time thread would
+            # starve the machine. The other threads of the process (log writer, parameter saver)
+            # get a lower real-time priority, so that one holding the interpreter lock is never
+            # preempted by ordinary processes while the loop waits for it.
+            others = [t.native_id for t in threading.enumerate()
+                      if t is not threading.main_thread() and t.native_id is not None]
+            self.realtime = realtime_priority(self.rt_priority) and realtime_priority(
+                max(1, self.rt_priority - 10), others)
         gc.collect()
         gc.freeze()  # what exists now is never scanned again: shorter collections during the run
         try:
@@ -109,7 +123,7 @@ class Runner:
         next_report = t0 + REPORT_PERIOD
         reported = (0, 0)
         work_mark, wall_mark = 0.0, t0
-        on_tick = self._on_tick
+        on_tick = self.on_tick
         while self._stop_reason is None:
             start = pacer.wait()
             reading = hw.read()

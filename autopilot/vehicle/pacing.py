@@ -13,11 +13,13 @@ moved forward instead of running a burst of late ticks; the ticks given up are c
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import math
+import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 #: Default spin window before each deadline, s.
@@ -36,6 +38,29 @@ def reduce_timer_slack() -> bool:
         return int(libc.prctl(29, 1, 0, 0, 0)) == 0  # 29 = PR_SET_TIMERSLACK
     except (OSError, AttributeError):
         return False
+
+
+def realtime_priority(priority: int, tids: Iterable[int] = (0,)) -> bool:
+    """Put the given threads (0 = the caller) under SCHED_FIFO at ``priority``, as ArduPilot does on
+    Linux; False where not permitted (needs CAP_SYS_NICE) or not available. Other processes then
+    cannot delay the loop's wake-up, which is what dominates the period error on a busy machine."""
+    policy = getattr(os, "SCHED_FIFO", None)
+    if policy is None:
+        return False
+    try:
+        for tid in tids:
+            os.sched_setscheduler(tid, policy, os.sched_param(priority))
+    except (OSError, AttributeError):
+        return False
+    return True
+
+
+def normal_priority() -> None:
+    """Back to the default time-sharing policy (for a child process forked from a real-time one)."""
+    policy = getattr(os, "SCHED_OTHER", None)
+    if policy is not None:
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(0, policy, os.sched_param(0))
 
 
 class HybridWait:
