@@ -13,6 +13,7 @@ standard library (bench/bench_logging.py), which matters to the fast-time simula
 from __future__ import annotations
 
 import base64
+import functools
 import json
 import math
 from collections.abc import Callable
@@ -59,15 +60,11 @@ def _encode_stdlib(payload: Any) -> bytes:
         return _STDLIB.encode(_finite_only(payload)).encode()
 
 
-def _encode_orjson(payload: Any) -> bytes:
-    assert _orjson is not None
-    # orjson writes NaN and ±inf as null itself; numpy values go through _default (tolist), so both
-    # encoders turn every input into the same JSON values.
-    return _orjson.dumps(payload, default=_default)
-
-
-#: ``encode(payload) -> bytes``: the JSON text of one message.
-encode: Callable[[Any], bytes] = _encode_orjson if _orjson is not None else _encode_stdlib
+#: ``encode(payload) -> bytes``: the JSON text of one message. With orjson it is orjson.dumps itself
+#: (a partial, no Python frame: this runs for every logged message): orjson writes NaN and ±inf as
+#: null itself and numpy values go through _default (tolist), so both encoders give the same values.
+encode: Callable[[Any], bytes] = (functools.partial(_orjson.dumps, default=_default) if _orjson is not None
+                                  else _encode_stdlib)
 
 #: Name of the encoder in use (recorded in the run metadata).
 ENCODER = "orjson" if _orjson is not None else "json"

@@ -35,11 +35,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import IO, Any
 
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
 from mcap.writer import __version__ as mcap_version
 
 from autopilot import __version__
 from autopilot.log import encoding
+from autopilot.log.mcapfile import McapFile
 from autopilot.log.payloads import log_record
 from autopilot.vocabulary.topics import (
     MESSAGE_ENCODING,
@@ -68,7 +68,10 @@ POLL_INTERVAL = 0.02
 #: at most one short batch instead of a whole interpreter switch interval (5 ms by default).
 _YIELD_EVERY = 16
 
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+_COMPRESSION = ("zstd", "lz4", "none")
+_TIME_LIMIT = 1 << 64  # MCAP times are unsigned 64-bit
+#: Who wrote the file (MCAP header ``library``, metadata ``mcap_library``).
+LIBRARY = f"rov-l1/{__version__} (autopilot.log.mcapfile; records of mcap-python/{mcap_version})"
 
 
 @dataclass
@@ -149,7 +152,7 @@ def run_metadata(start_time_ns: int, scenario: str | None = None,
         "host": platform.node(),
         "pid": os.getpid(),
         "argv": list(sys.argv),
-        "mcap_library": mcap_version,
+        "mcap_library": LIBRARY,
         "json_encoder": encoding.ENCODER,
         "scenario": scenario or "",
         "plant_params": dict(plant_params) if plant_params is not None else {},
@@ -205,12 +208,10 @@ class RunLogger:
         self._write_lock = threading.Lock()  # sync mode: keeps the MCAP writer single-entry
         self._channels: dict[str, int] = {}
         self._schemas: dict[tuple[str, bytes], int] = {}
-        self._sequence: dict[str, int] = {}
         self._validators: dict[str, Any] | None = {} if validate else None
 
-        self._mcap = Writer(self._fh, chunk_size=chunk_size, compression=_COMPRESSION[compression],
-                            index_types=IndexType.ALL, use_chunking=True)
-        self._mcap.start(profile="", library=f"rov-l1/{__version__} {LIBRARY_IDENTIFIER}")
+        self._mcap = McapFile(self._fh, chunk_size=chunk_size, compression=compression)
+        self._mcap.start(profile="", library=LIBRARY)
         md = run_metadata(self.start_time_ns, scenario, plant_params, metadata)
         self._mcap.add_metadata(METADATA_RUN, _metadata_strings(md))
         self._mcap.flush()  # header and metadata reach the file before the first message
@@ -263,8 +264,10 @@ class RunLogger:
     def stats(self) -> LoggerStats:
         """A snapshot of the counters."""
         s = self._stats
-        return LoggerStats(s.written, s.dropped, s.errors, s.invalid, s.flushes, s.first_error,
-                           dict(s.per_topic))
+        # Messages per topic are the file's own per-channel counts (one count per message, not two).
+        per_topic = {topic: self._mcap.count(cid) for topic, cid in list(self._channels.items())}
+        return LoggerStats(sum(per_topic.values()), s.dropped, s.errors, s.invalid, s.flushes, s.first_error,
+                           {t: n for t, n in per_topic.items() if n})
 
     @property
     def queued(self) -> int:
@@ -303,6 +306,7 @@ class RunLogger:
             _log.warning("%s: %s", self.path, text)
 
     def _write(self, topic: str, payload: Any, log_time_ns: int) -> None:
+        # The hot path of every message: encode, check the stamp, append to the open chunk.
         if self._broken:
             self._drop()
             return
@@ -311,25 +315,22 @@ class RunLogger:
         except (TypeError, ValueError, OverflowError) as exc:
             self._error(f"{topic}: payload not encodable: {exc}")
             return
-        try:  # checked here, not by the caller: a bad stamp must not corrupt the chunk mid-record
-            log_time_ns = operator.index(log_time_ns)
-        except TypeError:
-            log_time_ns = -1
-        if not 0 <= log_time_ns < 1 << 64:
-            self._error(f"{topic}: log time must be an integer of ns in [0, 2**64)")
-            return
+        # Checked here, not by the caller: a bad stamp must not corrupt the chunk mid-record.
+        if type(log_time_ns) is not int or not 0 <= log_time_ns < _TIME_LIMIT:
+            try:
+                log_time_ns = operator.index(log_time_ns)
+            except TypeError:
+                log_time_ns = -1
+            if not 0 <= log_time_ns < _TIME_LIMIT:
+                self._error(f"{topic}: log time must be an integer of ns in [0, 2**64)")
+                return
         if self._validators is not None:
             self._check(topic, data)
         try:
-            channel = self._channels.get(topic) or self._register(topic)
-            seq = self._sequence[topic] = (self._sequence.get(topic, 0) + 1) & 0xFFFFFFFF
-            self._mcap.add_message(channel, log_time_ns, data, log_time_ns, seq)
+            self._mcap.add_message(self._channels.get(topic) or self._register(topic), log_time_ns, data)
         except OSError as exc:
             self._io_failed(exc)
             return
-        s = self._stats
-        s.written += 1
-        s.per_topic[topic] = s.per_topic.get(topic, 0) + 1
         self._pending = True
 
     def _register(self, topic: str) -> int:
@@ -339,7 +340,8 @@ class RunLogger:
         if schema_id is None:
             schema_id = self._schemas[key] = self._mcap.register_schema(
                 t.schema_name, SCHEMA_ENCODING, t.schema_bytes)
-        channel = self._channels[topic] = self._mcap.register_channel(topic, MESSAGE_ENCODING, schema_id)
+        channel = self._mcap.register_channel(topic, MESSAGE_ENCODING, schema_id)
+        self._channels = {**self._channels, topic: channel}  # replaced, not mutated: stats() reads it
         return channel
 
     def _check(self, topic: str, data: bytes) -> None:
@@ -362,9 +364,7 @@ class RunLogger:
         if not self._pending or self._broken:
             return
         try:
-            self._mcap.flush()  # closes the chunk and hands it to the OS: it survives SIGKILL
-            if self._fsync:
-                os.fsync(self._fh.fileno())
+            self._mcap.flush(fsync=self._fsync)  # closes the chunk and hands it to the OS: it survives SIGKILL
         except OSError as exc:
             self._io_failed(exc)
             return
@@ -403,7 +403,7 @@ class RunLogger:
             while self._queue:  # appended by a racing log() after the thread's last look
                 self._queue.popleft()
                 self._drop()
-        s = self._stats
+        s = self.stats
         try:
             if not self._broken:
                 end_ns = time.time_ns()
@@ -413,10 +413,7 @@ class RunLogger:
                     "written": s.written, "dropped": s.dropped, "errors": s.errors,
                     "per_topic": dict(s.per_topic),
                 }))
-                self._mcap.finish()
-                self._fh.flush()
-                if self._fsync:
-                    os.fsync(self._fh.fileno())
+                self._mcap.finish(fsync=self._fsync)
         except OSError as exc:
             self._io_failed(exc)
         finally:
