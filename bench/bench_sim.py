@@ -30,37 +30,37 @@ def best(fn, repeat: int) -> float:
     return min(times)
 
 
-def per_tick_parts(sc: scenario.Scenario, ticks: int = 20000) -> dict[str, float]:
-    """µs per tick of world (plant + sensor), controller and trajectory, measured separately."""
+def per_tick_parts(sc: scenario.Scenario, chunks: int = 10, ticks: int = 2000) -> dict[str, float]:
+    """µs per tick of trajectory, controller and world (plant + sensor), best chunk of each."""
     world = runner.make_world(sc)
     world.reset(1)
     ctl = DepthController(sc.controller_params("extended"))
     traj = Trajectory(sc.waypoints)
     inp = ControlInputs(0.0, 0.0)
     h = ctl.dt
-    t_traj = t_ctl = t_world = 0.0
     clock = time.perf_counter
-    for k in range(ticks):
-        a = clock()
-        r, rd = traj.sample(k * h)
-        b = clock()
-        inp.depth, inp.ref, inp.ref_rate = world.measure(), r, rd
-        out = ctl.step(inp)
-        c = clock()
-        world.step((out.volts1, out.volts2), h)
-        d = clock()
-        t_traj += b - a
-        t_ctl += c - b
-        t_world += d - c
-    # measure() is in the controller's share above; time it alone to move it to the world's.
-    s = runner.make_world(sc)
-    s.reset(1)
-    t0 = clock()
-    for k in range(ticks):
-        s.sensor.sample(k * h, 0.5)
-    t_sensor = clock() - t0
-    f = 1e6 / ticks
-    return {"trajectory": t_traj * f, "controller": (t_ctl - t_sensor) * f, "plant+sensor": (t_world + t_sensor) * f}
+    best = {"trajectory": float("inf"), "controller": float("inf"), "plant+sensor": float("inf")}
+    k = 0
+    for _ in range(chunks):
+        t_traj = t_ctl = t_world = 0.0
+        for _ in range(ticks):
+            a = clock()
+            r, rd = traj.sample(k * h)
+            b = clock()
+            y = world.measure()
+            c = clock()
+            inp.depth, inp.ref, inp.ref_rate = y, r, rd
+            out = ctl.step(inp)
+            d = clock()
+            world.step((out.volts1, out.volts2), h)
+            e = clock()
+            t_traj += b - a
+            t_ctl += d - c
+            t_world += (c - b) + (e - d)
+            k += 1
+        for key, value in (("trajectory", t_traj), ("controller", t_ctl), ("plant+sensor", t_world)):
+            best[key] = min(best[key], value / ticks * 1e6)
+    return best
 
 
 def main() -> None:
@@ -71,7 +71,9 @@ def main() -> None:
     args = ap.parse_args()
 
     sc = scenario.load("paper-tracking")
-    print(f"machine: {os.cpu_count()} CPUs; scenario {sc.name}: {sc.duration_s:g} s at 100 Hz "
+    load = os.getloadavg()[0]
+    print(f"machine: {os.cpu_count()} CPUs, load average {load:.2f} at start (other work skews the figures); "
+          f"scenario {sc.name}: {sc.duration_s:g} s at 100 Hz "
           f"({round(sc.duration_s * 100)} ticks), extended controller, no logging")
 
     bare = best(lambda: runner.run(sc, "extended", record=False), args.repeat)
@@ -99,7 +101,7 @@ def main() -> None:
     for label, wall in results.items():
         print(f"  {label:<52} {wall:7.2f} s  ({n * sc.duration_s / wall:9.0f}× real time)")
     fastest = min(results, key=lambda k: results[k])
-    print(f"fastest: {fastest}")
+    print(f"fastest: {fastest}; load average now {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
