@@ -91,7 +91,7 @@ def compare_report(results: Sequence[RunResult], path: Path) -> Path:
     _depth_axis(a)
     _mark_events(a, first)
     a.legend(loc="lower right", fontsize=8)
-    a.set_title(f"{first.scenario.name}: measured depth of each controller (true plant depth)", fontsize=10)
+    a.set_title(f"{first.scenario.name}: true depth of each controller and the desired trajectory", fontsize=10)
     b.set_ylabel("error z − r (cm)")
     b.set_xlabel("time (s)")
     b.grid(True, alpha=0.3)
