@@ -70,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--signing-key", metavar="HEX",
                    help="MAVLink 2 signing key, 64 hex digits: state-changing messages must then be signed")
     p.add_argument("--duration", type=_positive, metavar="S", help="stop after S wall-clock seconds")
+    p.add_argument("--no-realtime", action="store_true",
+                   help="do not ask for SCHED_FIFO scheduling of the loop (it is used in real time when permitted)")
     return p
 
 
@@ -186,7 +188,8 @@ def assemble(args: argparse.Namespace) -> Runner:
         if logger is not None:
             logger.close()
 
-    runner = Runner(vehicle, hardware, endpoints, speedup=args.speedup, close=close, notices=saver.drain_errors)
+    runner = Runner(vehicle, hardware, endpoints, speedup=args.speedup, close=close, notices=saver.drain_errors,
+                    rt_priority=0 if args.no_realtime else 50)
     where = f"log {logger.path}" if logger is not None else "no log"
     print(f"{PROG}: sysid {sysid}, {rate:g} Hz x{args.speedup:g}, links {', '.join(ep.link.name for ep in endpoints)}, "
           f"params {params_path}, {where}", file=sys.stderr, flush=True)

@@ -65,7 +65,7 @@ class MavProxy:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             self.send(command)
-            line = self._find(fragment, 0.5)
+            line = self._find(fragment, 1.0)
             if line is not None:
                 return line
         return self.expect(fragment, 0.0)
@@ -103,8 +103,8 @@ def test_mavproxy_fetches_and_sets_params_loads_and_lists_a_mission_changes_mode
         mp.expect(f"Saved {len(items)} waypoints")
         mp.send("mode ALT_HOLD")
         mp.expect("ALT_HOLD> Mode ALT_HOLD")
-        mp.send("arm throttle")
-        mp.expect("ARMED")
+        # Arming waits for the pre-arm stability check, computed in the background after start.
+        mp.until("arm throttle", "ARMED", 30.0)
         mp.send("mode AUTO")
         mp.expect("Mode AUTO")
         mp.send("disarm")

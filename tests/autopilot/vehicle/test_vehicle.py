@@ -21,19 +21,23 @@ from autopilot.vehicle.vehicle import Vehicle
 from autopilot.vocabulary.mission import MissionItem, encode, paper_trajectory
 from autopilot.vocabulary.modes import Mode
 from autopilot.vocabulary.params import defaults
+from sim.scenario import parse
 from sim.sitl import SitlHardware
 
 GCS_SYS, GCS_COMP = 255, 190
+#: The simulator's scenario format needs a trajectory; the vehicle ignores it (missions come over MAVLink).
+SCENARIO_HEAD = "duration_s = 3600.0\n[trajectory]\n[[trajectory.waypoint]]\ndepth_m = 1.0\nrate_m_s = 0.1\nhold_s = 1.0\n"
 
 
 class Bench:
     """Vehicle + simulated hardware + a ground station's encoder, stepped tick by tick."""
 
-    def __init__(self, **params: float) -> None:
+    def __init__(self, scenario: str | None = None, **params: float) -> None:
         self.saved: list[dict[str, float]] = []
         self.vehicle = Vehicle({**defaults(), **params}, rate_hz=100.0, margin_check=MarginCheck(process=False),
                                persist=self.saved.append)
-        self.hw = SitlAdapter(SitlHardware(seed=1), self.vehicle.dt)
+        world = SitlHardware(parse(SCENARIO_HEAD + scenario) if scenario else None, seed=1)
+        self.hw = SitlAdapter(world, self.vehicle.dt)
         self.link = self.vehicle.new_link("test")
         self.gcs = Encoder(GCS_SYS, GCS_COMP)
         self.intake = FrameIntake()
@@ -210,3 +214,48 @@ def test_unsupported_commands_are_acknowledged_as_such() -> None:
                                                   mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0))
     (ver,) = [m for m in out if m.get_msgId() == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION]
     assert ver.capabilities & mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+
+
+def _guided_to(b: Bench, depth: float) -> None:
+    b.run(0.5)
+    assert b.set_mode(Mode.GUIDED) == mav.MAV_RESULT_ACCEPTED
+    assert b.arm() == mav.MAV_RESULT_ACCEPTED
+    b.send(mav.MAVLink_set_position_target_local_ned_message(0, 1, 1, mav.MAV_FRAME_LOCAL_NED, 0b110111111011,
+                                                             0, 0, depth, 0, 0, 0, 0, 0, 0, 0, 0))
+
+
+def test_depth_sensor_dropout_surfaces_on_buoyancy_then_closes_the_loop_again() -> None:
+    b = Bench('[[sensor_fault]]\nkind = "nan"\nt_s = 20.0\nduration_s = 4.0\n')
+    _guided_to(b, 1.0)
+    b.run(19.9)  # t = 20.4 s: the fault started at 20 s, FS_SENS_TIMEOUT is 0.5 s
+    assert b.vehicle.mode is Mode.GUIDED
+    b.run(0.3)
+    assert b.vehicle.mode is Mode.SURFACE
+    assert any("Failsafe: no valid depth reading" in t for t in b.texts())
+    assert any("thrusters off" in t for t in b.texts())
+    assert b.hw.last_volts == (0.0, 0.0)
+    before = b.depth
+    b.run(3.0)
+    assert b.depth < before - 0.1  # rising on its own buoyancy
+    b.run(1.0)
+    assert any("depth sensor valid again" in t for t in b.texts())
+    assert b.hw.last_volts != (0.0, 0.0)  # closed-loop ascent
+    b.run(20.0)
+    assert b.depth < 0.05
+
+
+def test_a_stuck_depth_reading_is_caught_while_the_controller_works() -> None:
+    b = Bench('[[sensor_fault]]\nkind = "stuck"\nt_s = 5.0\nduration_s = 120.0\n')
+    _guided_to(b, 3.0)  # a long descent at WP_RATE_MAX: the reading freezes on the way down
+    b.run(40.0)
+    assert b.vehicle.mode is Mode.SURFACE
+    assert any("depth sensor stuck" in t for t in b.texts())
+
+
+def test_a_noiseless_sensor_in_perfectly_still_water_raises_no_false_alarm() -> None:
+    b = Bench("[sensor]\nnoise_m = 0.0\n")
+    _guided_to(b, 1.0)
+    b.run(200.0)  # ten times FS_STUCK_TIME at one depth, the reading bit-identical for minutes
+    assert b.vehicle.mode is Mode.GUIDED and b.vehicle.armed
+    assert not b.vehicle.failsafes.any_active
+    assert not any("Failsafe" in t for t in b.texts())
