@@ -10,7 +10,10 @@ Prints, for a /controller/tick payload produced by the real controller:
      100 Hz, without logging, synchronous and threaded;
   5. real-time 100 Hz loop: wake-up lateness (p50/p99/max) without logging, threaded, synchronous;
   6. file size per tick and cost of a flush with and without fsync;
-  7. load_run of a paper-tracking-sized log (tick + truth per tick), indexed and linear (no footer).
+  7. load_run of a paper-tracking-sized log (tick + truth per tick), indexed and linear (no footer);
+  8. a fast-time `rov-sim run paper-tracking` (sim.runner with its trace, as the CLI runs it) without
+     logging and with the synchronous RunLogger the CLI opens, interleaved in the same process
+     (same machine load): × real time, best and median of the runs, and the ratio.
 """
 
 from __future__ import annotations
@@ -193,14 +196,46 @@ def bench_reader(n: int, d: Path) -> None:
               f" ({len(data) / 1e6:.1f} MB), all {len(cols)} tick columns {t_cols:5.2f} s")
 
 
+def bench_sim_run(repeats: int, d: Path) -> None:
+    """`rov-sim run paper-tracking` in fast time, with and without its log, interleaved (same load)."""
+    from sim import runner
+    from sim import scenario as scenario_mod
+
+    sc = scenario_mod.load("paper-tracking")
+    walls: dict[str, list[float]] = {"no logging": [], "logging": []}
+    for _ in range(repeats):
+        for mode in walls:
+            logger = RunLogger(d, threaded=False, scenario=sc.name) if mode == "logging" else None
+            w0 = time.perf_counter()
+            res = runner.run(sc, logger=logger)
+            if logger is not None:
+                logger.close()
+            walls[mode].append(time.perf_counter() - w0)
+    sim_s = float(res.metrics["sim_s"])
+    for mode in walls:
+        w = sorted(walls[mode])
+        print(f"   {mode:10s}: {sim_s / w[0]:6.0f}× real time (best of {repeats}), "
+              f"median {sim_s / w[len(w) // 2]:6.0f}×  (run + close() included)")
+    best_no, best_log = min(walls["no logging"]), min(walls["logging"])
+    print(f"   with logging {best_no / best_log:.2f} of the speed without (best runs): "
+          f"{(best_log - best_no) / (sim_s * 100) * 1e6:.1f} µs more per tick")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer messages, shorter real-time loops")
+    ap.add_argument("--sim-only", action="store_true", help="only 8. (the rov-sim run with and without logging)")
+    ap.add_argument("--repeats", type=int, default=5, help="runs of each kind in 8. (default 5)")
     args = ap.parse_args()
     n = 5_000 if args.quick else 41_000  # 41 000 ticks = the paper-tracking run (410 s at 100 Hz)
     rt_seconds = 2.0 if args.quick else 5.0
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, switch interval "
           f"{sys.getswitchinterval() * 1e3:.1f} ms")
+    if args.sim_only:
+        with tempfile.TemporaryDirectory() as tmp:
+            print("8. rov-sim run paper-tracking (410 s at 100 Hz), fast time:")
+            bench_sim_run(args.repeats, Path(tmp))
+        return
     payloads = tick_payloads(n)
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
@@ -216,6 +251,8 @@ def main() -> None:
         bench_file(payloads[:10_000], d)
         print(f"7. reading a log of {n} ticks:")
         bench_reader(n, d)
+        print("8. rov-sim run paper-tracking (410 s at 100 Hz), fast time:")
+        bench_sim_run(2 if args.quick else args.repeats, d)
 
 
 if __name__ == "__main__":
