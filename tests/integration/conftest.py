@@ -148,22 +148,24 @@ class VehicleProcess:
     """``python -m autopilot.cli --sitl`` sending to a fresh UDP port; its files under ``tmp``."""
 
     def __init__(self, tmp: Path, *args: str, params: Path | None = None, log: bool = True,
-                 gcs: bool = True) -> None:
+                 gcs: bool = True, links: int = 1) -> None:
         self.tmp = tmp
-        self.port = free_udp_port()
+        self.ports = [free_udp_port() for _ in range(links)]
+        self.port = self.ports[0]
         self.params = params or tmp / "params.parm"
         self.log_dir = tmp / "logs"
         self.gcs = Gcs(self.port) if gcs else None
-        cmd = [sys.executable, "-m", "autopilot.cli", "--sitl", "--link", f"udpout:127.0.0.1:{self.port}",
+        link_args = [a for p in self.ports for a in ("--link", f"udpout:127.0.0.1:{p}")]
+        cmd = [sys.executable, "-m", "autopilot.cli", "--sitl", *link_args,
                "--params", str(self.params), *(["--log-dir", str(self.log_dir)] if log else ["--no-log"]), *args]
         self.stderr_path = tmp / f"stderr-{self.port}.txt"
         self._stderr = open(self.stderr_path, "wb")  # noqa: SIM115 - closed in stop()
         self.proc = subprocess.Popen(cmd, stdout=self._stderr, stderr=subprocess.STDOUT)
 
-    def stop(self, timeout: float = 10.0) -> int:
-        """SIGTERM and wait; SIGKILL if it does not exit in ``timeout``. Returns the exit status."""
+    def stop(self, timeout: float = 10.0, sig: int = signal.SIGTERM) -> int:
+        """Signal (SIGTERM) and wait; SIGKILL if it does not exit in ``timeout``. Returns the exit status."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
+            self.proc.send_signal(sig)
             try:
                 self.proc.wait(timeout)
             except subprocess.TimeoutExpired:

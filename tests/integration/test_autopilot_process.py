@@ -6,6 +6,7 @@ import bisect
 import itertools
 import math
 import random
+import signal
 import socket
 import subprocess
 import sys
@@ -21,7 +22,7 @@ from autopilot.log import load_run
 from autopilot.vocabulary.mission import encode, paper_trajectory
 from autopilot.vocabulary.modes import Mode
 from autopilot.vocabulary.params import PARAMS
-from autopilot.vocabulary.topics import TOPIC_TICK, TOPIC_TRUTH
+from autopilot.vocabulary.topics import TOPIC_MAVLINK_IN, TOPIC_MAVLINK_OUT, TOPIC_TICK, TOPIC_TRUTH
 
 M = mavutil.mavlink
 Start = Callable[..., VehicleProcess]
@@ -48,8 +49,11 @@ def test_params_read_all_set_persist_across_restart_and_refuse_bad_values(start_
     assert gcs.param_set("PID_KP", 1e6).param_value == 9.5
     gcs.wait_text("PID_KP refused: 1e+06 out of range")
     gcs.pump(0.3)  # the save happens off the loop
-    assert v.stop() == 0
+    assert v.stop(sig=signal.SIGINT) == 0  # Ctrl-C: the same orderly stop as SIGTERM
     assert "PID_KP           9.5" in v.params.read_text()
+    history = load_run(v.log_file()).params
+    assert history.initial["PID_KP"] == 8.0 and history.final["PID_KP"] == 9.5
+    assert [c.source for c in history.changes][-1] == "mavlink:255/190"
 
     again = start_vehicle(params=v.params)
     assert again.gcs is not None
@@ -106,6 +110,9 @@ def test_paper_trajectory_flown_in_auto_follows_the_reference(start_vehicle: Sta
     err = abs(truth["z"][flying] - r[flying])
     assert err.max() < 0.02 and err.mean() < 0.003
     assert run.mission is not None and len(run.mission.waypoints) == 3
+    sent = set(run.topic(TOPIC_MAVLINK_OUT)["msg_type"].tolist())
+    assert {"HEARTBEAT", "MISSION_ITEM_REACHED", "NAMED_VALUE_FLOAT", "MISSION_ACK"} <= sent
+    assert "MISSION_ITEM_INT" in set(run.topic(TOPIC_MAVLINK_IN)["msg_type"].tolist())
 
 
 def test_gcs_heartbeat_loss_triggers_the_failsafe(start_vehicle: Start) -> None:

@@ -26,7 +26,8 @@ from sim.sitl import SitlHardware
 
 GCS_SYS, GCS_COMP = 255, 190
 #: The simulator's scenario format needs a trajectory; the vehicle ignores it (missions come over MAVLink).
-SCENARIO_HEAD = "duration_s = 3600.0\n[trajectory]\n[[trajectory.waypoint]]\ndepth_m = 1.0\nrate_m_s = 0.1\nhold_s = 1.0\n"
+SCENARIO_HEAD = ("duration_s = 3600.0\n[trajectory]\n[[trajectory.waypoint]]\n"
+                 "depth_m = 1.0\nrate_m_s = 0.1\nhold_s = 1.0\n")
 
 
 class Bench:
@@ -259,3 +260,20 @@ def test_a_noiseless_sensor_in_perfectly_still_water_raises_no_false_alarm() -> 
     assert b.vehicle.mode is Mode.GUIDED and b.vehicle.armed
     assert not b.vehicle.failsafes.any_active
     assert not any("Failsafe" in t for t in b.texts())
+
+
+def test_manual_stick_drives_the_depth_and_a_silent_stick_holds() -> None:
+    b = Bench()
+    b.run(0.5)
+    assert b.arm() == mav.MAV_RESULT_ACCEPTED  # MANUAL at start
+
+    def stick(bench: Bench) -> None:
+        if bench.vehicle.k % 10 == 0:  # 10 Hz, as a joystick sends it: z = 0 is full down
+            bench.send(mav.MAVLink_manual_control_message(1, 0, 0, 0, 0, 0))
+
+    b.run(5.0, stick)
+    r = b.vehicle.reference.r
+    assert r == pytest.approx(1.5, abs=0.04)  # PILOT_RATE 0.3 m/s for 5 s
+    b.run(10.0)  # no MANUAL_CONTROL any more: after STICK_TIMEOUT (1 s) the stick counts as centred
+    assert b.vehicle.reference.r == pytest.approx(r + 0.3 * 1.0, abs=0.02)
+    assert b.depth == pytest.approx(b.vehicle.reference.r, abs=0.15)  # settling after a 0.3 m/s stop
