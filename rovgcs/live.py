@@ -23,6 +23,7 @@ from autopilot.mavlink.intake import FrameIntake
 from autopilot.mavlink.link_monitor import LinkLost, LinkMonitor, LinkRegained, PeerFound
 from autopilot.mavlink.mission_client import MissionBusy, MissionClient, MissionDone, MissionOp
 from autopilot.mavlink.mission_client import MissionProgress as MissionStep
+from autopilot.mavlink.param_wire import shortest_float32
 from autopilot.mavlink.params_client import FetchDone, ParamClient, ParamReceived, SetOutcome, SetResult
 from autopilot.mavlink.wire import COMP_GCS, GCS_SYSID, Encoder, Message, Peer, mav
 from autopilot.vocabulary.mission import MissionError, MissionLimits, Waypoint, decode, encode
@@ -270,7 +271,10 @@ class LiveLink(TelemetrySource, VehicleCommands):
             waypoints = decode(ev.items, MissionLimits(float("inf"), float("inf"), float("inf")))
         except MissionError as exc:
             return m.MissionResult("download", False, f"{ev.text}, but not a depth trajectory: {exc}")
-        return m.MissionResult("download", True, f"{ev.text}, {len(waypoints)} waypoints", tuple(waypoints))
+        # Items travel as float32: show the shortest decimals that are the same float32 (0.8, not 0.800000012).
+        clean = tuple(Waypoint(shortest_float32(w.depth), shortest_float32(w.rate), shortest_float32(w.hold))
+                      for w in waypoints)
+        return m.MissionResult("download", True, f"{ev.text}, {len(clean)} waypoints", clean)
 
     def _flush_params(self, complete: bool | None = None, total: int | None = None) -> None:
         received, count = self._params.progress

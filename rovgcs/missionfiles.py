@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from autopilot.paramstore import atomic_write
 from autopilot.vocabulary.mission import (
     MAV_CMD_NAV_WAYPOINT,
     MAV_FRAME_GLOBAL,
@@ -30,7 +31,6 @@ from autopilot.vocabulary.mission import (
     from_wpl,
     to_wpl,
 )
-from rovgcs.atomic import write_text_atomic
 
 
 class MissionFileError(ValueError):
@@ -59,7 +59,8 @@ def plan_items(document: dict[str, Any], source: str) -> list[MissionItem]:
 
 
 def scenario_waypoints(path: Path) -> list[Waypoint]:
-    """The trajectory of a simulator scenario, read by the simulator's own loader (one format, one parser)."""
+    """The trajectory of a simulator scenario (a file or a shipped name), read by the simulator's own
+    loader: one format, one parser."""
     from sim.scenario import ScenarioError, load  # lazy: only this file type needs the simulator
 
     try:
@@ -73,36 +74,40 @@ def scenario_waypoints(path: Path) -> list[Waypoint]:
 
 
 def load_trajectory(path: str | Path, limits: MissionLimits | None = None) -> list[Waypoint]:
-    """Read a trajectory from ``path`` (type chosen by the suffix) and validate it against ``limits``."""
+    """Read a trajectory from ``path`` and validate it against ``limits``.
+
+    The type is chosen by the suffix: ``.plan`` (QGC JSON), ``.toml`` (scenario), anything else QGC
+    WPL. A bare name that is not a file is looked up among the simulator's shipped scenarios
+    (``paper-tracking``, ``step``, …).
+    """
     path = Path(path)
     source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise MissionFileError(f"{source}: {exc.strerror or exc}") from None
     suffix = path.suffix.lower()
     try:
+        if suffix == ".toml" or (not suffix and not path.exists()):
+            waypoints = scenario_waypoints(path)
+            decode(encode(waypoints), limits)  # the same bounds as any other mission
+            return waypoints
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise MissionFileError(f"{source}: {getattr(exc, 'strerror', None) or exc}") from None
         if suffix == ".plan":
             try:
                 document = json.loads(text)
             except json.JSONDecodeError as exc:
                 raise MissionFileError(f"{source}: not JSON ({exc})") from None
-            waypoints = decode(plan_items(document, source), limits)
-        elif suffix == ".toml":
-            waypoints = scenario_waypoints(path)
-            decode(encode(waypoints), limits)  # the same bounds as any other mission
-        else:
-            try:
-                items = from_wpl(text, source)
-            except ValueError as exc:
-                raise MissionFileError(str(exc)) from None
-            waypoints = decode(items, limits)
+            return decode(plan_items(document, source), limits)
+        try:
+            items = from_wpl(text, source)
+        except ValueError as exc:
+            raise MissionFileError(str(exc)) from None
+        return decode(items, limits)
     except MissionError as exc:
         raise MissionFileError(f"{source}: {exc}") from None
-    return waypoints
 
 
 def save_waypoints(path: str | Path, waypoints: Sequence[Waypoint]) -> None:
     """Write ``waypoints`` as QGC WPL 110, atomically."""
     text = to_wpl(encode(waypoints))
-    write_text_atomic(path, text)
+    atomic_write(path, text.encode("utf-8"))

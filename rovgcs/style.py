@@ -16,7 +16,7 @@ LinkBar.lost { background: $error; color: $text; text-style: bold; }
 /* dashboard */
 #side { width: 46; min-width: 40; padding: 0 1; }
 #vehicle { height: 6; border-bottom: solid $panel; }
-#controller { height: auto; max-height: 7; border-bottom: solid $panel; }
+#controller { height: 6; border-bottom: solid $panel; }
 #mission-progress { height: 1; }
 #metrics { height: auto; max-height: 10; border-top: solid $panel; }
 #log { height: 1fr; border-top: solid $panel; }

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from typing import TYPE_CHECKING, ClassVar
 
 from rich.text import Text
@@ -21,6 +22,7 @@ from rovgcs.state import VehicleState
 from rovgcs.widgets.dialogs import ConfirmScreen, PromptScreen
 from rovgcs.widgets.linkbar import LinkBar
 from rovgcs.widgets.plots import Series, TimePlot
+from rovgcs.widgets.readout import Readout
 
 if TYPE_CHECKING:
     from rovgcs.app import GcsApp
@@ -111,9 +113,9 @@ class DashboardScreen(Screen[None]):
         yield LinkBar(id="linkbar")
         with Horizontal(id="body"):
             with Vertical(id="side"):
-                yield Static(id="vehicle")
-                yield Static(id="controller")
-                yield Static(id="mission-progress")
+                yield Readout(id="vehicle")
+                yield Readout(id="controller")
+                yield Readout(id="mission-progress")
                 yield Static(id="metrics")
                 yield RichLog(id="log", max_lines=500, wrap=True, markup=False)
             with Vertical(id="plots"):
@@ -128,8 +130,18 @@ class DashboardScreen(Screen[None]):
             log.write(self._log_text(line))
         self.query_one("#metrics", Static).display = self.app.playback is not None
         self.app.events.subscribe(self, self._on_event)
-        self.set_interval(1.0 / self.app.redraw_hz, self._redraw)
+        # Textual's timer drops the ticks it cannot deliver in time; to hold the redraw rate on a
+        # busy machine, tick twice as often and redraw whenever a redraw is due (catching up).
+        self._period = 1.0 / self.app.redraw_hz
+        self._due = time.monotonic()
+        self.set_interval(self._period / 2.0, self._tick)
         self._redraw(force=True)
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if now >= self._due:
+            self._due = max(self._due + self._period, now - self._period)
+            self._redraw()
 
     # --- reacting ----------------------------------------------------------------------------
 
@@ -152,17 +164,17 @@ class DashboardScreen(Screen[None]):
             return
         model.dirty = False
         s = model.state
-        self.query_one("#vehicle", Static).update(vehicle_text(s))
-        self.query_one("#controller", Static).update(controller_text(s))
+        self.query_one("#vehicle", Readout).show(vehicle_text(s))
+        self.query_one("#controller", Readout).show(controller_text(s))
         legs = len(model.vehicle_mission) if model.vehicle_mission is not None else None
-        self.query_one("#mission-progress", Static).update(mission_text(s, legs))
+        self.query_one("#mission-progress", Readout).show(mission_text(s, legs))
         w = model.history.window(model.window)
         xlim = None
         if len(w) and model.window > 0:
             t_end = float(w["t"][-1])
             xlim = (t_end - model.window, t_end)
         self.query_one("#plot-depth", TimePlot).show(
-            [Series("reference", w["t"], w["reference"], "orange"), Series("depth", w["t"], w["depth"], "cyan")], xlim)
+            [Series("reference", w["t"], w["reference"], "orange1"), Series("depth", w["t"], w["depth"], "cyan")], xlim)
         self.query_one("#plot-error", TimePlot).show([Series("z − r", w["t"], w["error"], "red")], xlim)
         thrust = [Series(f"T{i + 1}", w["t"], 100.0 * w[f"thrust{i + 1}"], c)
                   for i, c in zip(range(model.history.thrusters), ("green", "magenta"), strict=False)]

@@ -51,7 +51,7 @@ class MissionScreen(Screen[None]):
     """The trajectory table, its r(t) preview, and the transfer status."""
 
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("enter,e", "edit", "Edit"),
+        Binding("e", "edit", "Edit (e, Enter)"),
         Binding("i", "insert", "Add"),
         Binding("delete,x", "remove", "Remove"),
         Binding("p", "preset", "Paper preset"),
@@ -119,7 +119,7 @@ class MissionScreen(Screen[None]):
         plot = self.query_one("#preview", TimePlot)
         if wps and problem is None:
             t, r = profile(wps)
-            plot.show([Series("r(t)", t, r, "orange")])
+            plot.show([Series("r(t)", t, r, "orange1")])
         else:
             plot.show([])
 
@@ -144,6 +144,9 @@ class MissionScreen(Screen[None]):
         if action in ("upload", "download"):
             return self.app.commands is not None
         return True
+
+    def on_data_table_cell_selected(self, event: DataTable.CellSelected) -> None:
+        self.action_edit()  # Enter on a cell
 
     def action_edit(self) -> None:
         wps = self.waypoints
@@ -197,16 +200,18 @@ class MissionScreen(Screen[None]):
         self.set_waypoints(paper_trajectory(), "the paper's preset (section V.A)")
 
     def action_load(self) -> None:
+        loaded: list[Waypoint] = []
+
         def check(text: str) -> str | None:
             try:
-                self._loaded = load_trajectory(Path(text).expanduser(), self.limits())
+                loaded[:] = load_trajectory(Path(text).expanduser(), self.limits())
             except MissionFileError as exc:
                 return str(exc)
             return None
 
         def done(text: str | None) -> None:
             if text is not None:
-                self.set_waypoints(self._loaded, text)
+                self.set_waypoints(loaded, text)
 
         self.app.push_screen(PromptScreen("Load trajectory (.waypoints, .plan, scenario .toml):", "", check), done)
 

@@ -14,9 +14,9 @@ from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Input, Static
 
+from autopilot.paramstore import ParamFileError, load_param_file, save_param_file
 from autopilot.vocabulary.params import PARAMS, ParamError, ParamSpec, parse_value_for, validate_set
 from rovgcs import messages as m
-from rovgcs.parmfile import ParmFileError, load_parm, save_parm
 from rovgcs.preview import GAIN_GROUPS, StabilityPreview, preview_margins
 from rovgcs.widgets.dialogs import ConfirmScreen, PromptScreen
 from rovgcs.widgets.linkbar import LinkBar
@@ -24,6 +24,7 @@ from rovgcs.widgets.linkbar import LinkBar
 if TYPE_CHECKING:
     from rovgcs.app import GcsApp
 
+PARM_HEADER = "# rov-l1 vehicle parameters (NAME VALUE), saved by rovgcs from the vehicle\n"
 COLUMNS = (("name", "name"), ("value", "value"), ("unit", "unit"), ("min", "min"), ("max", "max"),
            ("default", "default"), ("status", "status"))
 
@@ -39,7 +40,7 @@ class ParametersScreen(Screen[None]):
 
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("slash", "search", "Search"),
-        Binding("enter,e", "edit", "Edit"),
+        Binding("e", "edit", "Edit (e, Enter)"),
         Binding("r", "refresh", "Refresh"),
         Binding("o", "open", "Load .parm"),
         Binding("w", "write", "Save .parm"),
@@ -145,6 +146,9 @@ class ParametersScreen(Screen[None]):
 
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
         self._show_detail()
+
+    def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
+        self.action_edit()  # Enter on a row
 
     def on_input_changed(self, event: Input.Changed) -> None:
         if event.input.id == "search":
@@ -269,9 +273,9 @@ class ParametersScreen(Screen[None]):
         def check(text: str) -> str | None:
             try:
                 loaded.clear()
-                loaded.update(load_parm(Path(text).expanduser()))
-            except ParmFileError as exc:
-                return "\n".join(exc.problems[:6])
+                loaded.update(load_param_file(Path(text).expanduser()))
+            except ParamFileError as exc:
+                return str(exc)
             values = self.app.model.effective_params()
             values.update(loaded)
             errors = validate_set(values)
@@ -311,7 +315,7 @@ class ParametersScreen(Screen[None]):
                 return (f"the vehicle's table is not complete ({len(model.params)}/{model.params_total or '?'}): "
                         "r fetches it again")
             try:
-                save_parm(Path(text).expanduser(), model.params)
+                save_param_file(Path(text).expanduser(), model.params, header=PARM_HEADER)
             except OSError as exc:
                 return f"{text}: {exc.strerror or exc}"
             return None

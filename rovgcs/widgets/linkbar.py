@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from textual.message import Message
-from textual.widgets import Static
 
 from rovgcs import messages as m
+from rovgcs.widgets.readout import Readout
 
 
 def playback_line(p: m.PlaybackChanged, description: str) -> str:
@@ -13,7 +13,7 @@ def playback_line(p: m.PlaybackChanged, description: str) -> str:
     return f"REPLAY {description}  {p.position:7.1f} / {p.duration:.1f} s  ×{p.speed:g}  {state}"
 
 
-class LinkBar(Static):
+class LinkBar(Readout):
     """Heartbeat age, loss and rate of the link (red when lost), or the replay's position."""
 
     def on_mount(self) -> None:
@@ -23,7 +23,7 @@ class LinkBar(Static):
 
     def _render_link(self) -> None:
         health = self.app.model.link  # type: ignore[attr-defined]
-        self.update(health.summary())
+        self.show(health.summary())
         self.set_class(health.heartbeat_age is not None and not health.connected, "lost")
         self.set_class(health.connected, "ok")
 
@@ -31,6 +31,6 @@ class LinkBar(Static):
         if isinstance(message, m.LinkChanged):
             self._render_link()
         elif isinstance(message, m.PlaybackChanged):
-            self.update(playback_line(message, self.app.source.description))  # type: ignore[attr-defined]
+            self.show(playback_line(message, self.app.source.description))  # type: ignore[attr-defined]
             self.set_class(False, "lost")
             self.set_class(True, "ok")

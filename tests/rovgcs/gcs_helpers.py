@@ -10,6 +10,9 @@ from textual.pilot import Pilot
 from textual.widget import Widget
 from textual.widgets import Static
 
+from rovgcs.widgets.plots import TimePlot
+from rovgcs.widgets.readout import Readout
+
 
 async def wait_for(pilot: Pilot, predicate: Callable[[], bool], timeout: float = 5.0, what: str = "") -> None:
     """Let the app run until ``predicate()`` holds; fail after ``timeout`` seconds."""
@@ -22,7 +25,11 @@ async def wait_for(pilot: Pilot, predicate: Callable[[], bool], timeout: float =
 
 
 def text_of(widget: Widget) -> str:
-    """The plain text a Static shows (what the user reads)."""
+    """The plain text a Static, a Readout or a plot shows (what the user reads)."""
+    if isinstance(widget, Readout):
+        return widget.plain
+    if isinstance(widget, TimePlot):
+        return widget.text
     if isinstance(widget, Static):
         content = widget.render()
         return content.plain if isinstance(content, Text) else str(content)

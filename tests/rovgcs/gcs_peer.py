@@ -11,7 +11,7 @@ from __future__ import annotations
 import socket
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 from autopilot.core.trajectory import Trajectory
 from autopilot.mavlink.intake import FrameIntake
@@ -27,13 +27,19 @@ from autopilot.vocabulary.modes import (
     MAV_TYPE_SUBMARINE,
     Mode,
 )
+from autopilot.vocabulary.params import PARAMS, ParamSpec
+
+#: Telemetry rate for tests that are about something else: the pilot waits for an idle process after
+#: every key, and 50 Hz of telemetry decoded in the same process keeps it busy.
+QUIET_HZ = 2.0
 
 
 class PeerVehicle:
     """Sends to ``udp 127.0.0.1:gcs_port`` from its own ephemeral port, like ``udpout`` does."""
 
     def __init__(self, gcs_port: int, *, rate_hz: float = 50.0, heartbeat_hz: float = 5.0,
-                 drop: Callable[[Message], bool] | None = None) -> None:
+                 drop: Callable[[Message], bool] | None = None,
+                 param_table: Mapping[str, ParamSpec] = PARAMS) -> None:
         self.gcs = ("127.0.0.1", gcs_port)
         self.rate_hz = rate_hz
         self.heartbeat_hz = heartbeat_hz
@@ -42,7 +48,7 @@ class PeerVehicle:
         self.sock.bind(("127.0.0.1", 0))
         self.sock.settimeout(0.005)
         self.texts = StatusTexts()
-        self.params = ParamServer(texts=self.texts)
+        self.params = ParamServer(table=param_table, texts=self.texts)
         self.mission = MissionServer(limits=lambda: MissionLimits.from_params(dict(self.params.values)),
                                      texts=self.texts)
         self.encoder = Encoder(1, mav.MAV_COMP_ID_AUTOPILOT1)
