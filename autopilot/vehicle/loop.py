@@ -121,7 +121,7 @@ class Runner:
         next_io = t0
         next_second = t0 + 1.0
         next_report = t0 + REPORT_PERIOD
-        reported = (0, 0)
+        reported = (0, 0, 0)
         work_mark, wall_mark = 0.0, t0
         on_tick = self.on_tick
         while self._stop_reason is None:
@@ -172,14 +172,24 @@ class Runner:
             for text in self._notices():
                 v.announce(text, Severity.ERROR)
 
-    def _report(self, reported: tuple[int, int]) -> tuple[int, int]:
+    def _report(self, reported: tuple[int, int, int]) -> tuple[int, int, int]:
+        """Every REPORT_PERIOD: new overruns (real time) or a speedup shortfall (fast time)."""
         st = self.pacer.stats
         new_over, new_skip = st.overruns - reported[0], st.skipped - reported[1]
-        if new_over or new_skip:
-            text = (f"loop: {new_over} overruns, {new_skip} ticks skipped in {REPORT_PERIOD:g} s "
-                    f"(worst start {st.late_max * 1e3:.1f} ms late, longest tick {st.work_max * 1e3:.1f} ms)")
-            self.vehicle.announce(text, Severity.WARNING, "loop")
-        return st.overruns, st.skipped
+        if self.speedup == 1.0:
+            if new_over or new_skip:
+                text = (f"loop: {new_over} overruns, {new_skip} ticks skipped in {REPORT_PERIOD:g} s "
+                        f"(worst start {st.recent_late_max * 1e3:.1f} ms late, "
+                        f"longest tick {st.recent_work_max * 1e3:.1f} ms)")
+                self.vehicle.announce(text, Severity.WARNING, "loop")
+        else:
+            # In fast time a tick past its (tiny) wall deadline only means "behind the speedup".
+            achieved = (st.ticks - reported[2]) * self.vehicle.dt / REPORT_PERIOD
+            if achieved < 0.9 * self.speedup:
+                self.vehicle.announce(f"fast time: x{achieved:.1f} achieved of x{self.speedup:g} requested",
+                                      Severity.NOTICE, "loop")
+        st.reset_recent()
+        return st.overruns, st.skipped, st.ticks
 
     def _shutdown(self, why: str) -> None:
         v = self.vehicle

@@ -97,9 +97,14 @@ class TimingStats:
     late_max: float = 0.0  #: worst start lateness after the deadline, s
     work_max: float = 0.0  #: longest tick work, s
     work_total: float = 0.0
+    recent_late_max: float = 0.0  #: as late_max / work_max, since the last :meth:`reset_recent`
+    recent_work_max: float = 0.0
     window: int = 2000
     _errors: list[float] = field(default_factory=list, repr=False)
     _i: int = 0
+
+    def reset_recent(self) -> None:
+        self.recent_late_max = self.recent_work_max = 0.0
 
     def record_error(self, err: float) -> None:
         if len(self._errors) < self.window:
@@ -169,7 +174,11 @@ class Pacer:
             self._deadline = self._t0 + self._k * self.period
             self._prev_start = None
             lag = start - self._deadline
-        self.stats.late_max = max(self.stats.late_max, lag)
+        st = self.stats
+        if lag > st.late_max:
+            st.late_max = lag
+        if lag > st.recent_late_max:
+            st.recent_late_max = lag
         if self._prev_start is not None:
             err = (start - self._prev_start) - self.period
             self.stats.record_error(err)
@@ -188,6 +197,8 @@ class Pacer:
         st.work_total += work
         if work > st.work_max:
             st.work_max = work
+        if work > st.recent_work_max:
+            st.recent_work_max = work
         if end > self._deadline + self.period:
             st.overruns += 1
         self._k += 1

@@ -260,7 +260,14 @@ class Vehicle:
             self.rec.log(TOPIC_TRUTH, truth)
         self.k += 1
         self.counters.ticks = self.k
-        return float(out.volts1), float(out.volts2)
+        v1, v2 = float(out.volts1), float(out.volts2)
+        if not (math.isfinite(v1) and math.isfinite(v2)):
+            # Never hand the drivers a NaN: stop the thrusters and say so (a numerical fault).
+            self._disarm("controller output not finite")
+            self.controller.reset()  # its state holds the NaN now; start the estimates afresh
+            self.announce(f"controller output not finite ({v1!r}, {v2!r}): thrusters zero", Severity.CRITICAL)
+            return 0.0, 0.0
+        return v1, v2
 
     def _auto_progress(self) -> None:
         for seq in self.reference.drain_reached():
