@@ -53,7 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sitl", action="store_true",
                    help="simulate the vehicle in-process (AC-ROV plant and depth sensor); required on this build")
     p.add_argument("--scenario", metavar="NAME|FILE",
-                   help="with --sitl: plant, sensor, disturbances and faults of a sim scenario (default: still water)")
+                   help="with --sitl: plant, sensor, disturbances and faults of a sim scenario (default: still water); "
+                        "its trajectory and [params] are not used: missions and gains come over MAVLink")
     p.add_argument("--seed", type=int, help="with --sitl: seed of the sensor noise")
     p.add_argument("--link", action="append", metavar="CONN",
                    help="MAVLink endpoint, pymavlink syntax (udpout:H:P, udpin:H:P, tcpin:H:P, tcp:H:P, serial); "

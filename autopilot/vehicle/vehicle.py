@@ -176,7 +176,7 @@ class Vehicle:
         return values
 
     def _mission_limits(self) -> MissionLimits:
-        return MissionLimits.from_params(self.params.values)
+        return MissionLimits.from_params(dict(self.params.values))
 
     def _on_param(self, name: str, value: float) -> None:
         self._changed.append(name)

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
-from conftest import Gcs, VehicleProcess
+from conftest import Gcs, VehicleProcess, free_tcp_port
 from pymavlink import mavutil
 
 from autopilot.mavlink.signing import key_from_passphrase
@@ -61,3 +64,32 @@ def test_with_a_signing_key_only_signed_state_changes_are_accepted(start_vehicle
     time.sleep(0.05)
     assert gcs.param_set("PID_KP", 3.0).param_value == 3.0
     assert v.stop() == 0
+
+
+def test_a_tcpin_link_serves_one_ground_station_after_another(tmp_path: Path) -> None:
+    port = free_tcp_port()
+    proc = subprocess.Popen([sys.executable, "-m", "autopilot.cli", "--sitl", "--no-log", "--params",
+                             str(tmp_path / "p.parm"), "--link", f"tcpin:127.0.0.1:{port}"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        for _ in range(2):  # the second connection is accepted once the first has closed
+            deadline = time.monotonic() + 20.0
+            while True:
+                try:
+                    conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=255,
+                                                      source_component=190, retries=0)
+                    break
+                except OSError:
+                    assert time.monotonic() < deadline, "the vehicle never listened"
+                    time.sleep(0.2)
+            try:
+                assert conn.recv_match(type="HEARTBEAT", blocking=True, timeout=10.0) is not None
+                conn.mav.param_request_read_send(1, 1, b"PID_KP", -1)
+                value = conn.recv_match(type="PARAM_VALUE", blocking=True, timeout=5.0)
+                assert value is not None and value.param_value == 8.0
+            finally:
+                conn.close()
+            time.sleep(0.3)
+    finally:
+        proc.terminate()
+        assert proc.wait(10.0) == 0
