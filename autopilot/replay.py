@@ -1,0 +1,406 @@
+"""``rov-autopilot replay LOG.mcap``: re-run the controller on a run's logged inputs, check its outputs.
+
+    rov-autopilot replay LOG.mcap                      exit 0: every output equals the log, bit for bit
+    rov-autopilot replay LOG.mcap --set NAME=VALUE...  open-loop what-if: how the thrust would have differed
+    rov-autopilot replay LOG.mcap --closed-loop --set NAME=VALUE...   SITL logs: re-simulate (sim.whatif)
+
+A fresh :class:`~autopilot.core.controller.DepthController` is built from the logged initial
+parameter set and stepped once per logged ``/controller/tick`` with that tick's inputs
+(``depth_meas``, ``ref``, ``ref_rate``, ``roll``, ``pitch``, ``active``, ``dt``); when a tick's
+``params_version`` differs from the previous tick's, the logged ``/params`` set of that version is
+given to ``set_params`` first — exactly what the vehicle and the simulator do. Every internal and
+output of the tick (``z_obs`` … ``saturated``) is then compared with the logged value, bit for bit
+(the recorder writes floats in their shortest round-trip form; NaN is logged as null, so two NaNs
+are equal). Arming and disarming need nothing more: they reach the controller as ``active``.
+Neither the vehicle nor the simulator ever calls ``DepthController.reset()``; a producer that does
+must log it at its tick, or replay reports the tick after it as a mismatch.
+
+The loop rate: the controller's step h is ``1 / LOOP_RATE_HZ`` at construction. The vehicle builds
+it with ``LOOP_RATE_HZ`` = its running rate (``--rate``, also in the metadata as ``rate_hz``), while
+its ``/params`` records hold the stored value; replay uses the rate for which ``1 / rate`` is the
+first tick's ``dt`` (the logged value, the metadata's ``rate_hz``, or ``1 / dt``).
+
+Exit status: 0 outputs match (or, with ``--set``, the what-if was computed on a log that replays
+exactly), 1 mismatch, 2 bad input (unreadable file, no ticks, missing ticks or parameter sets, bad
+``--set``), each reported as one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import operator
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from autopilot.core.controller import ControlInputs, DepthController
+from autopilot.log.reader import NotMcapError, Run, load_run
+from autopilot.vocabulary import params as vocab
+from autopilot.vocabulary.topics import TOPIC_TICK, TOPICS
+
+PROG = "rov-autopilot replay"
+
+#: Tick fields fed to the controller (plus ``tick`` and ``params_version`` for sequencing).
+INPUT_FIELDS = ("tick", "t_sim", "dt", "depth_meas", "ref", "ref_rate", "roll", "pitch", "active",
+                "params_version")
+#: Tick fields compared with the replay, in the order a mismatch is looked for.
+COMPARED_FIELDS = TOPICS[TOPIC_TICK].group("internals") + TOPICS[TOPIC_TICK].group("outputs")
+#: Output signals a what-if (``--set``) reports on: the commanded thrust first.
+THRUST_FIELDS = ("force_cmd", "force", "volts1", "volts2")
+_UNITS = {"force_cmd": "N", "force": "N", "volts1": "V", "volts2": "V"}
+#: Parameters whose change open-loop replay cannot represent: the log's ticks fix the loop rate.
+FIXED_BY_LOG = ("LOOP_RATE_HZ",)
+
+
+class ReplayError(ValueError):
+    """The log cannot be replayed (bad input): missing ticks, parameter sets, fields."""
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """The first tick at which the replay differs from the log."""
+
+    index: int  #: position among the logged ticks
+    tick: int  #: the tick counter
+    t_sim: float
+    signal: str  #: the first differing signal, in COMPARED_FIELDS order
+    logged: float
+    replayed: float
+    others: tuple[str, ...] = ()  #: further signals differing at the same tick
+
+
+@dataclass(frozen=True)
+class Difference:
+    """How one output signal of a what-if differs from the logged run."""
+
+    signal: str
+    max_abs: float
+    at_index: int
+    at_tick: int
+    at_t_sim: float
+    rms: float
+    logged_rms: float
+    first_index: int | None  #: first tick at which it differs at all (None: never)
+
+
+@dataclass
+class Replay:
+    """The outcome of :func:`replay`: replayed and logged signals, and the first mismatch."""
+
+    ticks: np.ndarray  #: the tick counters
+    t_sim: np.ndarray
+    replayed: dict[str, np.ndarray]
+    logged: dict[str, np.ndarray]
+    loop_rate_hz: float
+    param_changes: list[tuple[int, int]] = field(default_factory=list)  #: (tick, version) applied
+    overrides: dict[str, float] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.ticks)
+
+    def first_mismatch(self) -> Mismatch | None:
+        """The first tick (and signal) whose replayed value is not the logged one, bit for bit."""
+        n = len(self.ticks)
+        if n == 0:
+            return None
+        bad = np.zeros(n, dtype=bool)
+        per_field = {}
+        for name in COMPARED_FIELDS:
+            differs = ~same_bits(self.logged[name], self.replayed[name])
+            per_field[name] = differs
+            bad |= differs
+        if not bad.any():
+            return None
+        i = int(np.argmax(bad))
+        names = [name for name in COMPARED_FIELDS if per_field[name][i]]
+        return Mismatch(i, int(self.ticks[i]), float(self.t_sim[i]), names[0],
+                        float(self.logged[names[0]][i]), float(self.replayed[names[0]][i]), tuple(names[1:]))
+
+    def differences(self, signals: Sequence[str] = THRUST_FIELDS) -> list[Difference]:
+        """Per signal: largest and RMS difference replayed − logged, and where (what-if reports)."""
+        out = []
+        for name in signals:
+            d = self.replayed[name] - self.logged[name]
+            d = np.where(same_bits(self.replayed[name], self.logged[name]), 0.0, d)
+            absd = np.abs(d)
+            finite = np.isfinite(absd)
+            i = int(np.argmax(np.where(finite, absd, -1.0))) if len(d) else 0
+            nz = np.flatnonzero(absd != 0.0)
+            logged = self.logged[name][np.isfinite(self.logged[name])]
+            out.append(Difference(
+                name, float(absd[i]) if len(d) else 0.0, i, int(self.ticks[i]) if len(d) else 0,
+                float(self.t_sim[i]) if len(d) else 0.0,
+                float(np.sqrt(np.mean(d[finite] ** 2))) if finite.any() else math.nan,
+                float(np.sqrt(np.mean(logged ** 2))) if logged.size else math.nan,
+                int(nz[0]) if nz.size else None))
+        return out
+
+
+def same_bits(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Element-wise: the same IEEE double (so 0.0 ≠ -0.0), or both NaN (the log keeps no NaN payload)."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    return (a.view(np.int64) == b.view(np.int64)) | (np.isnan(a) & np.isnan(b))
+
+
+def _rate_for(dt: float, candidates: Sequence[Any]) -> float | None:
+    """A loop rate r with ``1.0 / r == dt`` exactly: the first candidate that gives it, else 1/dt (± 1 ulp)."""
+    for c in candidates:
+        try:
+            r = float(c)
+        except (TypeError, ValueError):
+            continue
+        if r > 0.0 and 1.0 / r == dt:
+            return r
+    if not dt > 0.0:
+        return None
+    x = 1.0 / dt
+    for r in (x, math.nextafter(x, math.inf), math.nextafter(x, 0.0)):
+        if 1.0 / r == dt:
+            return r
+    return None
+
+
+def _tick_records(run: Run) -> list[dict[str, Any]]:
+    ticks = run.topic(TOPIC_TICK)
+    if len(ticks) == 0:
+        raise ReplayError(f"{run.path}: no {TOPIC_TICK} messages: nothing to replay")
+    missing = [f for f in (*INPUT_FIELDS, *COMPARED_FIELDS) if f not in ticks]
+    if missing:
+        raise ReplayError(f"{run.path}: {TOPIC_TICK} lacks the field(s) {', '.join(missing)}")
+    counters = ticks["tick"]
+    if counters.dtype.kind not in "iu":
+        raise ReplayError(f"{run.path}: {TOPIC_TICK} tick counters are not integers")
+    if int(counters[0]) != 0:
+        raise ReplayError(f"{run.path}: the first logged tick is {int(counters[0])}, not 0: "
+                          "replay needs the run from its first tick")
+    gaps = np.flatnonzero(np.diff(counters) != 1)
+    if gaps.size:
+        g = int(gaps[0])
+        raise ReplayError(f"{run.path}: tick {int(counters[g])} is followed by tick {int(counters[g + 1])} "
+                          f"({gaps.size} gap(s) in the tick sequence, e.g. dropped messages): "
+                          "replay needs every tick")
+    return ticks.records
+
+
+def replay(run: Run, overrides: Mapping[str, float] | None = None) -> Replay:
+    """Feed the logged inputs to a fresh controller; ``overrides`` replace parameters all along.
+
+    Raises :class:`ReplayError` when the log cannot be replayed.
+    """
+    records = _tick_records(run)
+    over = dict(overrides or {})
+    if not run.params.records:
+        raise ReplayError(f"{run.path}: no /params record: the initial parameter set is unknown")
+
+    def version_values(version: int) -> dict[str, float]:
+        try:
+            return run.params.version(version)
+        except KeyError as exc:
+            raise ReplayError(f"{run.path}: {exc.args[0]}") from None
+
+    first = records[0]
+    version = int(first["params_version"])
+    initial = version_values(version)
+    dt0 = float(first["dt"])
+    notes: list[str] = []
+    rate = _rate_for(dt0, [initial.get("LOOP_RATE_HZ"), run.metadata.get("rate_hz")])
+    if rate is None:
+        rate = initial.get("LOOP_RATE_HZ", vocab.defaults()["LOOP_RATE_HZ"])
+        notes.append(f"no loop rate gives the first tick's dt = {dt0!r} s: the controller rebuilds on tick 0")
+    elif rate != initial.get("LOOP_RATE_HZ"):
+        notes.append(f"loop rate {rate:g} Hz from the ticks' dt (the /params set says "
+                     f"LOOP_RATE_HZ = {initial.get('LOOP_RATE_HZ', math.nan):g})")
+
+    def in_force(values: Mapping[str, float]) -> dict[str, float]:
+        # The vehicle's in-force set: the stored values with the running loop rate; then the what-if.
+        return {**values, "LOOP_RATE_HZ": rate, **over}
+
+    ctl = DepthController(in_force(initial))
+    step = ctl.step
+    outputs_of = operator.attrgetter(*COMPARED_FIELDS)  # the log's field names are ControlOutputs' own
+    n = len(records)
+    cols: list[list[Any]] = [[] for _ in COMPARED_FIELDS]
+    appends = [c.append for c in cols]
+    changes: list[tuple[int, int]] = []
+    inp = ControlInputs(0.0, 0.0)
+    nan = math.nan
+    for rec in records:
+        v = rec["params_version"]
+        if v != version:
+            version = int(v)
+            ctl.set_params(in_force(version_values(version)))
+            changes.append((int(rec["tick"]), version))
+        depth = rec["depth_meas"]
+        # Values as decoded from the log (Python floats, bools): what the controller was given.
+        inp.depth = nan if depth is None else depth
+        inp.ref, inp.ref_rate = rec["ref"], rec["ref_rate"]
+        inp.roll, inp.pitch, inp.active = rec["roll"], rec["pitch"], rec["active"]
+        o = step(inp, rec["dt"])
+        for ap, x in zip(appends, outputs_of(o), strict=True):
+            ap(x)
+    tick_data = run.topic(TOPIC_TICK)
+    replayed = {name: np.fromiter((nan if x is None else float(x) for x in col), np.float64, n)
+                for name, col in zip(COMPARED_FIELDS, cols, strict=True)}
+    logged = {name: np.asarray(tick_data[name], dtype=np.float64) for name in COMPARED_FIELDS}
+    if run.truncated:
+        notes.append(f"the log has no footer (killed run?): replayed the {n} ticks recovered")
+    return Replay(np.asarray(tick_data["tick"]), np.asarray(tick_data["t_sim"], dtype=np.float64),
+                  replayed, logged, rate, changes, over, notes)
+
+
+# --- command line ------------------------------------------------------------------------------
+
+class UsageError(Exception):
+    """Bad arguments or input: one line on stderr, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(message)
+
+
+def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
+    """The arguments of ``rov-autopilot replay`` (``sim.whatif`` takes the same)."""
+    p = _Parser(prog=prog, description="Re-run the depth controller on a run's logged inputs and check "
+                "that its outputs equal the logged ones bit for bit; or what-if with changed parameters.")
+    p.add_argument("log", type=Path, metavar="LOG.mcap", help="the run's MCAP log")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="set",
+                   help="re-run with this parameter changed (repeatable; names and bounds from the "
+                        "parameter vocabulary) and report how the commanded thrust differs")
+    p.add_argument("--closed-loop", action="store_true",
+                   help="SITL logs: re-simulate the whole run with the changed parameters and write a "
+                        "new log (sim.whatif)")
+    p.add_argument("--out", type=Path, metavar="PATH",
+                   help="--closed-loop: the new log's file (default: LOG-whatif.mcap next to LOG)")
+    return p
+
+
+def parse_overrides(items: Sequence[str], base: Mapping[str, float], *,
+                    fixed: Sequence[str] = ()) -> dict[str, float]:
+    """``NAME=VALUE`` texts → values, each checked by the vocabulary, the whole set by ``validate_set``.
+
+    ``base`` is the parameter set they change (the log's initial one); names in ``fixed`` are refused.
+    Raises :class:`UsageError` with the vocabulary's words.
+    """
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip().upper()
+        if not sep or not name:
+            raise UsageError(f"--set {item!r}: expected NAME=VALUE")
+        if name in fixed:
+            raise UsageError(f"--set {name}: fixed by the log's ticks in open-loop replay (use --closed-loop)")
+        try:
+            out[name] = vocab.parse_value_for(name, text)
+        except vocab.ParamError as exc:
+            raise UsageError(f"--set {exc}") from None
+    merged = {**vocab.defaults(), **base, **out}
+    for err in vocab.validate_set(merged):
+        raise UsageError(f"--set {err}")
+    return out
+
+
+def load(path: Path) -> Run:
+    """``load_run`` with the failures a user can cause turned into :class:`UsageError`."""
+    try:
+        return load_run(path)
+    except FileNotFoundError:
+        raise UsageError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise UsageError(f"{path}: is a directory, not a log") from None
+    except NotMcapError as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
+
+
+def _num(x: float) -> str:
+    """A value with its exact bits: repr, and float.hex when repr could hide a last-bit difference."""
+    return "NaN (null)" if math.isnan(x) else f"{x!r} ({float(x).hex()})"
+
+
+def format_mismatch(path: Path | str, m: Mismatch) -> str:
+    more = f"; also {', '.join(m.others)}" if m.others else ""
+    return (f"{path}: MISMATCH at tick {m.tick} (t_sim = {m.t_sim:g} s, tick #{m.index} of the log): "
+            f"{m.signal} logged {_num(m.logged)}, replayed {_num(m.replayed)}{more}")
+
+
+def format_differences(result: Replay) -> list[str]:
+    lines = []
+    for d in result.differences():
+        unit = _UNITS.get(d.signal, "")
+        if d.first_index is None:
+            lines.append(f"  {d.signal:>9}: no difference at any tick")
+            continue
+        lines.append(f"  {d.signal:>9}: max |Δ| {d.max_abs:.4g} {unit} at tick {d.at_tick} "
+                     f"(t_sim = {d.at_t_sim:g} s), RMS Δ {d.rms:.4g} {unit} (logged RMS {d.logged_rms:.4g} {unit}), "
+                     f"first differs at tick {int(result.ticks[d.first_index])}")
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+        if args.closed_loop:
+            raise UsageError("--closed-loop re-simulates the run: it is run by `rov-autopilot replay "
+                             "--closed-loop` (sim.whatif), not by autopilot.replay")
+        if args.out is not None:
+            raise UsageError("--out only applies to --closed-loop")
+        return _run(args)
+    except (UsageError, ReplayError) as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _run(args: argparse.Namespace) -> int:
+    run = load(args.log)
+    overrides = parse_overrides(args.set, run.params.initial, fixed=FIXED_BY_LOG) if args.set else {}
+    base = replay(run)
+    for note in base.notes:
+        print(f"{args.log}: note: {note}")
+    mismatch = base.first_mismatch()
+    changes = (f"; {len(base.param_changes)} parameter change(s), first at tick {base.param_changes[0][0]}"
+               if base.param_changes else "")
+    if mismatch is None:
+        print(f"{args.log}: {len(base)} ticks replayed at {base.loop_rate_hz:g} Hz: all "
+              f"{len(COMPARED_FIELDS)} outputs and internals equal the log bit for bit{changes}")
+    else:
+        print(format_mismatch(args.log, mismatch))
+    if not overrides:
+        return 0 if mismatch is None else 1
+
+    whatif = replay(run, overrides)
+    what = ", ".join(f"{k}={v:g}" for k, v in overrides.items())
+    print(f"what-if {what}, open loop (the logged depths are fed back; the vehicle's response to the "
+          f"changed thrust is not simulated):")
+    for line in format_differences(_against(whatif, base)):
+        print(line)
+    if mismatch is not None:
+        print(f"{args.log}: warning: the log itself does not replay exactly, so the differences above are "
+              "against the replayed baseline, not the logged outputs")
+        return 1
+    return 0
+
+
+def _against(whatif: Replay, base: Replay) -> Replay:
+    """The what-if with the baseline replay as its reference (identical to the log when it matches)."""
+    return Replay(whatif.ticks, whatif.t_sim, whatif.replayed, base.replayed, whatif.loop_rate_hz,
+                  whatif.param_changes, whatif.overrides, whatif.notes)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+__all__ = ["COMPARED_FIELDS", "INPUT_FIELDS", "Difference", "Mismatch", "Replay", "ReplayError", "UsageError",
+           "build_parser", "load", "main", "parse_overrides", "replay", "same_bits"]

@@ -1,0 +1,268 @@
+"""`rov-autopilot replay`: real logs (the simulator's CLI, the vehicle) replay bit for bit; tampering is found.
+
+Two real producers: ``rov-sim run rough-water`` (roll/pitch inputs, sensor dropouts logged as null,
+disturbances) and the vehicle (``autopilot.vehicle.Vehicle`` on the SITL plant, driven over MAVLink:
+mission upload, AUTO, arming, two parameter changes, ALT_HOLD, disarming) at a loop rate that is not
+the stored LOOP_RATE_HZ.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from autopilot.log import RunLogger, encoding, load_run
+from autopilot.mavlink.intake import FrameIntake
+from autopilot.mavlink.wire import Encoder, mav
+from autopilot.replay import main, replay
+from autopilot.vehicle.arming import MarginCheck
+from autopilot.vehicle.sitl_adapter import SitlAdapter
+from autopilot.vehicle.vehicle import Vehicle
+from autopilot.vocabulary.mission import encode, paper_trajectory
+from autopilot.vocabulary.modes import Mode
+from autopilot.vocabulary.params import defaults
+from autopilot.vocabulary.topics import TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
+from sim import cli as sim_cli
+from sim.sitl import SitlHardware
+
+Edit = Callable[[str, int, dict[str, Any]], dict[str, Any] | None]
+
+
+def rewrite(src: Path, dst: Path, edit: Edit | None = None, *, metadata: dict[str, Any] | None = None) -> Path:
+    """Copy a log message by message (same log times and metadata), through ``edit(topic, i, payload)``.
+
+    ``edit`` returns the payload to write (changed or not) or None to drop it; ``i`` counts per topic.
+    """
+    run = load_run(src)
+    md = {**run.metadata, **(metadata or {})}
+    counters: dict[str, int] = {}
+    with open(src, "rb") as fh, RunLogger(path=dst, threaded=False, metadata=md) as logger:
+        for _schema, channel, msg in make_reader(fh).iter_messages(log_time_order=False):
+            i = counters[channel.topic] = counters.get(channel.topic, -1) + 1
+            payload = encoding.decode(msg.data)
+            if edit is not None:
+                payload = edit(channel.topic, i, payload)
+            if payload is not None:
+                logger.log(channel.topic, payload, msg.log_time)
+    return dst
+
+
+@pytest.fixture(scope="module")
+def sim_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("sim")
+    assert sim_cli.main(["run", "rough-water", "--out", str(out)]) == 0
+    return out / "run.mcap"
+
+
+@pytest.fixture(scope="module")
+def short_log(sim_log: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The first 15 s of the simulator's log (as if cut cleanly there): cheap to copy with changes."""
+    return rewrite(sim_log, tmp_path_factory.mktemp("short") / "short.mcap",
+                   lambda topic, i, p: None if topic in (TOPIC_TICK, TOPIC_TRUTH) and i >= 1500 else p)
+
+
+class _Gcs:
+    """A ground station's side of one link to the vehicle, in-process."""
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        self.vehicle = vehicle
+        self.link = vehicle.new_link("test")
+        self.encoder = Encoder(255, 190)
+        self.intake = FrameIntake()
+        self.now = 0.0
+
+    def send(self, msg: Any) -> list[Any]:
+        (decoded,) = self.intake.feed(self.encoder.pack(msg))
+        out = self.vehicle.handle(decoded, self.link, self.now)
+        self.vehicle.drain()
+        return out
+
+    def command(self, command: int, *params: float) -> int:
+        p = [*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:7]
+        (ack,) = [m for m in self.send(mav.MAVLink_command_long_message(1, 1, command, 0, *p))
+                  if m.get_msgId() == mav.MAVLINK_MSG_ID_COMMAND_ACK]
+        return int(ack.result)
+
+    def set_mode(self, mode: Mode) -> int:
+        return self.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, int(mode))
+
+    def param_set(self, name: str, value: float) -> None:
+        self.send(mav.MAVLink_param_set_message(1, 1, name.encode(), value, mav.MAV_PARAM_TYPE_REAL32))
+
+    def upload(self) -> None:
+        items = encode(paper_trajectory())
+        self.send(mav.MAVLink_mission_count_message(1, 1, len(items), 0))
+        for it in items:
+            self.send(mav.MAVLink_mission_item_int_message(
+                1, 1, it.seq, it.frame, it.command, it.current, it.autocontinue, it.param1, it.param2, it.param3,
+                it.param4, int(it.x), int(it.y), it.z, 0))
+
+
+@pytest.fixture(scope="module")
+def vehicle_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The vehicle's own log: it runs at 100 Hz while its stored LOOP_RATE_HZ says 200 (restart param)."""
+    d = tmp_path_factory.mktemp("vehicle")
+    logger = RunLogger(d, metadata={"process": "rov-autopilot", "rate_hz": 100.0})
+    v = Vehicle({**defaults(), "LOOP_RATE_HZ": 200.0}, rate_hz=100.0, recorder=logger,
+                margin_check=MarginCheck(process=False))
+    hw = SitlAdapter(SitlHardware("rough-water", seed=3), v.dt)
+    v.truth = hw.truth
+    gcs = _Gcs(v)
+    v.start(0.0)
+
+    def run(seconds: float) -> None:
+        for k in range(round(seconds * v.rate_hz)):
+            gcs.now += v.dt
+            hw.write(*v.tick(hw.read(), gcs.now))
+            if k % 50 == 0:
+                gcs.send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
+            v.poll(gcs.now)
+            v.drain()
+
+    run(1.0)
+    gcs.upload()
+    assert gcs.set_mode(Mode.AUTO) == mav.MAV_RESULT_ACCEPTED
+    assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_ACCEPTED
+    run(12.0)
+    gcs.param_set("PID_KP", 12.5)
+    run(3.0)
+    gcs.param_set("L1_GAMMA", 2000.0)
+    assert gcs.set_mode(Mode.ALT_HOLD) == mav.MAV_RESULT_ACCEPTED
+    run(3.0)
+    assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 0) == mav.MAV_RESULT_ACCEPTED
+    run(1.0)
+    stats = logger.close()
+    assert stats.dropped == 0 and stats.errors == 0
+    return logger.path
+
+
+def _one_line(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    return err
+
+
+def test_a_simulator_log_replays_bit_for_bit(sim_log: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = load_run(sim_log)
+    ticks = run.topic(TOPIC_TICK)
+    # The log exercises what replay must carry exactly: dropouts (null), attitude, disturbances.
+    assert np.isnan(ticks["depth_meas"]).sum() >= 20 and np.abs(ticks["roll"]).max() > 0.05
+    assert main([str(sim_log)]) == 0
+    out = capsys.readouterr().out
+    assert f"{len(ticks)} ticks replayed" in out and "bit for bit" in out
+
+
+def test_a_vehicle_log_with_arming_modes_and_parameter_changes_replays_bit_for_bit(
+        vehicle_log: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = load_run(vehicle_log)
+    ticks = run.topic(TOPIC_TICK)
+    assert set(ticks["active"].tolist()) == {False, True}  # disarmed, armed, disarmed again
+    assert set(ticks["mode"].tolist()) == {int(Mode.MANUAL), int(Mode.AUTO), int(Mode.ALT_HOLD)}
+    assert run.params.initial["LOOP_RATE_HZ"] == 200.0 and ticks["dt"][0] == 0.01
+    result = replay(run)
+    assert result.first_mismatch() is None
+    assert [v for _tick, v in result.param_changes] == [1, 2]
+    assert result.loop_rate_hz == 100.0
+    assert main([str(vehicle_log)]) == 0
+    out = capsys.readouterr().out
+    assert "bit for bit; 2 parameter change(s)" in out and "loop rate 100 Hz" in out
+
+
+def test_one_output_changed_by_one_ulp_is_reported_at_its_tick_and_signal(
+        short_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    original: dict[str, float] = {}
+
+    def tamper(topic: str, i: int, p: dict[str, Any]) -> dict[str, Any]:
+        if topic == TOPIC_TICK and i == 777:
+            original["u_pid"] = p["u_pid"]
+            p["u_pid"] = math.nextafter(p["u_pid"], math.inf)
+        return p
+
+    assert main([str(short_log)]) == 0
+    bad = rewrite(short_log, tmp_path / "tampered.mcap", tamper)
+    m = replay(load_run(bad)).first_mismatch()
+    assert m is not None
+    assert (m.tick, m.signal, m.others) == (777, "u_pid", ())
+    assert m.replayed == original["u_pid"] and m.logged == math.nextafter(original["u_pid"], math.inf)
+    assert main([str(bad)]) == 1
+    out = capsys.readouterr().out
+    assert "MISMATCH at tick 777" in out and f"u_pid logged {m.logged!r}" in out and f"replayed {m.replayed!r}" in out
+
+
+def test_a_changed_input_shows_in_the_outputs_from_that_tick(short_log: Path, tmp_path: Path) -> None:
+    def tamper(topic: str, i: int, p: dict[str, Any]) -> dict[str, Any]:
+        if topic == TOPIC_TICK and i == 500:
+            p["depth_meas"] = p["depth_meas"] + 0.001
+        return p
+
+    m = replay(load_run(rewrite(short_log, tmp_path / "input.mcap", tamper))).first_mismatch()
+    assert m is not None and m.tick == 500 and m.signal == "z_obs"  # the observer sees the reading first
+
+
+def test_set_reports_how_the_commanded_thrust_would_have_differed(
+        vehicle_log: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = load_run(vehicle_log)
+    what = replay(run, {"PID_KP": 4.0})
+    diffs = {d.signal: d for d in what.differences()}
+    assert diffs["force_cmd"].max_abs > 0.01 and diffs["force_cmd"].rms > 0.0
+    active = run.topic(TOPIC_TICK)["active"]
+    assert active[diffs["force_cmd"].at_index]  # the largest change is while thrusting, not disarmed
+    assert main([str(vehicle_log), "--set", "PID_KP=4"]) == 0
+    out = capsys.readouterr().out
+    assert "what-if PID_KP=4, open loop" in out and "force_cmd: max |Δ|" in out
+    # A parameter the control law does not use changes nothing.
+    assert main([str(vehicle_log), "--set", "FS_GCS_TIMEOUT=9"]) == 0
+    assert "force_cmd: no difference at any tick" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--set", "NOPE=1"], "NOPE"),
+    (["--set", "PID_KP=banana"], "not a number"),
+    (["--set", "PID_KP"], "expected NAME=VALUE"),
+    (["--set", "L1_WC=1e9"], "L1_WC"),
+    (["--set", "LOOP_RATE_HZ=50"], "fixed by the log"),
+    (["--closed-loop"], "--closed-loop"),
+    (["--bogus"], "unrecognized"),
+])
+def test_bad_arguments_exit_2_with_one_line(sim_log: Path, args: list[str], message: str,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([str(sim_log), *args]) == 2
+    assert message in _one_line(capsys)
+
+
+def test_bad_files_exit_2_with_one_line(tmp_path: Path, short_log: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    text = tmp_path / "notes.mcap"
+    text.write_text("not a log\n")
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    params_only = rewrite(short_log, tmp_path / "params-only.mcap",
+                          lambda topic, i, p: p if topic == TOPIC_PARAMS else None)
+    gap = rewrite(short_log, tmp_path / "gap.mcap", lambda topic, i, p: None if topic == TOPIC_TICK and i == 300 else p)
+    no_params = rewrite(short_log, tmp_path / "no-params.mcap",
+                        lambda topic, i, p: None if topic == TOPIC_PARAMS else p)
+    late = rewrite(short_log, tmp_path / "late.mcap", lambda topic, i, p: None if topic == TOPIC_TICK and i < 5 else p)
+    for path, message in [(tmp_path / "missing.mcap", "no such file"), (text, "not an MCAP file"),
+                          (empty, "empty file"), (tmp_path, "directory"),
+                          (params_only, "no /controller/tick"), (gap, "tick 299 is followed by tick 301"),
+                          (no_params, "no /params"), (late, "first logged tick is 5")]:
+        assert main([str(path)]) == 2, path
+        assert message in _one_line(capsys), path
+
+
+def test_a_log_cut_short_replays_the_ticks_it_kept(sim_log: Path, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    data = sim_log.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    n = len(load_run(cut).topic(TOPIC_TICK))
+    assert 0 < n < len(load_run(sim_log).topic(TOPIC_TICK))
+    assert main([str(cut)]) == 0
+    out = capsys.readouterr().out
+    assert "no footer" in out and f"{n} ticks replayed" in out
