@@ -17,6 +17,8 @@ running" until there is one).
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import math
 import multiprocessing
 import signal
@@ -59,10 +61,13 @@ def _compute(fn: MarginFn, version: int, params: Mapping[str, float]) -> MarginR
         return MarginResult(version, math.nan, False, f"{type(exc).__name__}: {exc}")
 
 
-def _worker(conn: Connection, fn: MarginFn) -> None:
+def _worker(conn: Connection, fn: MarginFn, warm_up: bool) -> None:
     """The margin process: one request in, one result out, until the vehicle closes the pipe."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the vehicle's to handle
     normal_priority()  # never compete with the loop, whatever the parent's scheduling
+    if warm_up:
+        with contextlib.suppress(Exception):  # a failure shows up in the first result instead
+            importlib.import_module("autopilot.stability.preview")
     while True:
         try:
             version, params = conn.recv()
@@ -78,10 +83,12 @@ class MarginCheck:
     neither its imports nor its arithmetic ever hold the loop's interpreter, and the margin is
     ready as soon as the other CPU core has done it. Create it before starting threads. The child
     ends when the pipe closes (:meth:`close`, or the vehicle process ending in any way).
-    ``process=False`` computes synchronously in :meth:`request` (tests, tools).
+    ``process=False`` computes synchronously in :meth:`request` (tests, tools). ``warm_up`` makes the
+    child import the stability numerics at once, before the first request arrives.
     """
 
-    def __init__(self, margin_fn: MarginFn = sampled_phase_margin, process: bool = True) -> None:
+    def __init__(self, margin_fn: MarginFn = sampled_phase_margin, process: bool = True,
+                 warm_up: bool = False) -> None:
         self._fn = margin_fn
         self._result: MarginResult | None = None
         self._conn: Connection | None = None
@@ -91,7 +98,8 @@ class MarginCheck:
         if process:
             ctx = multiprocessing.get_context("fork")
             self._conn, child = ctx.Pipe()
-            self._proc = ctx.Process(target=_worker, args=(child, margin_fn), name="margin-check", daemon=True)
+            self._proc = ctx.Process(target=_worker, args=(child, margin_fn, warm_up), name="margin-check",
+                                     daemon=True)
             self._proc.start()
             child.close()
 

@@ -15,6 +15,7 @@ link that cannot be opened, an unwritable log directory — is one line on stder
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -125,14 +126,29 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def assemble(args: argparse.Namespace) -> Runner:
     """Build the whole vehicle from the options (raises :class:`UsageError`); ``run()`` starts it."""
+    from autopilot.vehicle.arming import MarginCheck
+
+    # First of all, fork the margin worker: it imports the stability numerics (seconds) while this
+    # process loads the rest, and it must exist before any thread of ours does.
+    margins = MarginCheck(warm_up=True)
+    with contextlib.ExitStack() as undo:
+        undo.callback(margins.close)
+        runner = _assemble(args, margins, undo)
+        undo.pop_all()  # success: the runner's close() owns the clean-up now
+    return runner
+
+
+def _assemble(args: argparse.Namespace, margins: Any, undo: contextlib.ExitStack) -> Runner:
+    from autopilot.log.writer import DEFAULT_LOG_DIR, RunLogger, git_commit
     from autopilot.paramstore import ParamFileError, ParamStore
     from autopilot.vehicle.links import DEFAULT_LINK, Link, LinkError
+    from autopilot.vehicle.loop import Endpoint, Runner
     from autopilot.vehicle.persist import ParamSaver, default_params_path
+    from autopilot.vehicle.vehicle import Vehicle
 
     params_path: Path = args.params if args.params is not None else default_params_path()
-    store = ParamStore(params_path)
     try:
-        values = dict(store.load())
+        values = dict(ParamStore(params_path).load())
     except ParamFileError as err:
         raise UsageError(f"parameter file {err}") from None
     source = f"file:{params_path}" if params_path.exists() else "defaults"
@@ -141,47 +157,33 @@ def assemble(args: argparse.Namespace) -> Runner:
                          "--sysid"))
     signing = _signing(args.signing_key)
     hardware = _sitl_hardware(args, 1.0 / rate)
-
-    from autopilot.vehicle.arming import MarginCheck
-
-    margins = MarginCheck()  # forks its worker: before any thread of ours starts
+    links = args.link or [DEFAULT_LINK]
 
     logger = None
     if not args.no_log:
-        from autopilot.log.writer import DEFAULT_LOG_DIR, RunLogger
-
+        log_dir = args.log_dir or DEFAULT_LOG_DIR
         try:
-            logger = RunLogger(args.log_dir or DEFAULT_LOG_DIR, prefix="rov",
-                               scenario=args.scenario or ("sitl" if args.sitl else None),
+            logger = RunLogger(log_dir, prefix="rov", scenario=args.scenario or "sitl",
                                metadata={"process": "rov-autopilot", "rate_hz": rate, "sysid": sysid,
-                                         "speedup": args.speedup, "links": args.link or [DEFAULT_LINK],
+                                         "speedup": args.speedup, "links": links,
                                          "params_file": str(params_path)})
         except OSError as exc:
-            margins.close()
-            raise UsageError(f"log directory {args.log_dir or DEFAULT_LOG_DIR}: {exc.strerror or exc}") from None
-
-    from autopilot.log.writer import git_commit
-    from autopilot.vehicle.loop import Endpoint, Runner
-    from autopilot.vehicle.vehicle import Vehicle
-
+            raise UsageError(f"log directory {log_dir}: {exc.strerror or exc}") from None
+        undo.callback(logger.close)
     saver = ParamSaver(params_path)
+    undo.callback(saver.close)
+    vehicle = Vehicle(values, rate_hz=rate, sysid=sysid, depth_range=hardware.depth_range, recorder=logger,
+                      margin_check=margins, persist=saver.submit, param_source=source,
+                      git_hash=git_commit()[0] or "")
+    vehicle.truth = hardware.truth
     endpoints: list[Endpoint] = []
-    try:
-        vehicle = Vehicle(values, rate_hz=rate, sysid=sysid, depth_range=hardware.depth_range, recorder=logger,
-                          margin_check=margins, persist=saver.submit, param_source=source,
-                          git_hash=git_commit()[0] or "")
-        vehicle.truth = hardware.truth
-        for conn in args.link or [DEFAULT_LINK]:
+    for conn in links:
+        try:
             link = Link(conn, sysid, vehicle.compid, signing=signing, log=logger.log if logger else None)
-            endpoints.append(Endpoint(link, vehicle.new_link(conn)))
-    except LinkError as err:
-        for ep in endpoints:
-            ep.link.close()
-        saver.close()
-        margins.close()
-        if logger is not None:
-            logger.close()
-        raise UsageError(str(err)) from None
+        except LinkError as err:
+            raise UsageError(str(err)) from None
+        undo.callback(link.close)
+        endpoints.append(Endpoint(link, vehicle.new_link(conn)))
 
     def close() -> None:
         saver.close()
@@ -192,7 +194,7 @@ def assemble(args: argparse.Namespace) -> Runner:
     runner = Runner(vehicle, hardware, endpoints, speedup=args.speedup, close=close, notices=saver.drain_errors,
                     rt_priority=0 if args.no_realtime else 50)
     where = f"log {logger.path}" if logger is not None else "no log"
-    print(f"{PROG}: sysid {sysid}, {rate:g} Hz x{args.speedup:g}, links {', '.join(ep.link.name for ep in endpoints)}, "
+    print(f"{PROG}: sysid {sysid}, {rate:g} Hz x{args.speedup:g}, links {', '.join(links)}, "
           f"params {params_path}, {where}", file=sys.stderr, flush=True)
     return runner
 
