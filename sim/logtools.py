@@ -1,0 +1,198 @@
+"""``rov-sim report LOG.mcap`` and ``rov-sim export LOG.mcap --csv DIR``: the simulator's outputs from any log.
+
+    rov-sim report LOG.mcap [--out DIR]   DIR/metrics.json and DIR/report.png, as ``rov-sim run`` writes them
+    rov-sim export LOG.mcap --csv DIR     the signals as CSV, one file per topic (autopilot.log.export_csv)
+
+The report rebuilds the run's :class:`sim.runner.Trace` from the log and hands it to the
+simulator's own :func:`sim.metrics.compute` and :func:`sim.report.run_report`, so a report of a
+``rov-sim run`` log is that run's report (the metrics equal its ``metrics.json``, ``wall_s`` aside).
+From the log: time, reference and its rate, measured depth, volts, θ̂, σ̂, u_a, u_m, u_PID
+(``/controller/tick``); true depth and thruster forces (``/sitl/truth``); the trajectory
+(``/mission``, starting at the first tick's reference); the disturbance times (the simulator's
+``/log`` events ``sim: LABEL at t = T s``).
+
+A log without ``/sitl/truth`` (a real vehicle) is reported on what it has: the measured depth
+stands for the depth (linearly interpolated over dropouts) and each thruster's force is its
+commanded one, K·Tᵢ·vᵢ (eq. 8); the report says so. When the reference does not follow the logged
+mission from t = 0 (a vehicle flying AUTO from some later moment, or MANUAL), settling time and
+overshoot are not computed.
+
+Exit status: 0 done, 2 bad input (no such file, not an MCAP log, no controller ticks), 1 when the
+outputs cannot be written; errors are one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from autopilot.core.allocation import Allocation
+from autopilot.core.trajectory import Trajectory
+from autopilot.log import Run, export_csv
+from autopilot.replay import UsageError, load
+from autopilot.vocabulary.params import defaults
+from autopilot.vocabulary.topics import TOPIC_TICK, TOPIC_TRUTH
+from sim import metrics as metrics_mod
+from sim.runner import RunResult, Trace
+from sim.scenario import CONTROLLERS, Scenario
+
+#: The simulator's disturbance events on /log (sim.runner): "sim: LABEL at t = T s".
+_EVENT = re.compile(r"^sim: (?P<label>.+) at t = (?P<t>[-+0-9.eE]+) s$")
+_CONTROLLER_NAMES = {v: k for k, v in CONTROLLERS.items()}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(message)
+
+
+@dataclass
+class LogReport:
+    """A run rebuilt from its log: what ``rov-sim report`` computes and draws."""
+
+    result: RunResult
+    notes: list[str]
+
+
+def _column(run: Run, topic: str, name: str) -> np.ndarray:
+    return np.asarray(run.topic(topic)[name], dtype=np.float64)
+
+
+def result_from_log(run: Run) -> LogReport:
+    """The :class:`~sim.runner.RunResult` of a logged run (trace, metrics, events) and notes on it.
+
+    Raises :class:`~autopilot.replay.UsageError` when the log has no controller ticks.
+    """
+    ticks = run.topic(TOPIC_TICK)
+    n = len(ticks)
+    if n == 0:
+        raise UsageError(f"{run.path}: no {TOPIC_TICK} messages: nothing to report")
+    notes: list[str] = []
+    params = run.params.initial or defaults()
+    controller = _CONTROLLER_NAMES.get(int(params.get("CTL_TYPE", 2)), "extended")
+    t = _column(run, TOPIC_TICK, "t_sim")
+    ref = _column(run, TOPIC_TICK, "ref")
+    ref_rate = _column(run, TOPIC_TICK, "ref_rate")
+    cols = {name: _column(run, TOPIC_TICK, name) for name in
+            ("depth_meas", "volts1", "volts2", "theta_hat", "sigma_hat", "u_a", "u_m", "u_pid")}
+
+    truth = run.topic(TOPIC_TRUTH)
+    if len(truth) == n:  # one truth per tick, logged with it
+        depth, thrust1, thrust2 = (_column(run, TOPIC_TRUTH, f) for f in ("z", "thrust1", "thrust2"))
+    elif len(truth) > 1:  # not one per tick: the plant's state at each tick's time
+        tt = _column(run, TOPIC_TRUTH, "t_sim")
+        depth, thrust1, thrust2 = (np.interp(t, tt, _column(run, TOPIC_TRUTH, f))
+                                   for f in ("z", "thrust1", "thrust2"))
+        notes.append(f"{len(truth)} /sitl/truth samples for {n} ticks: true depth and thrust interpolated")
+    else:
+        alloc = Allocation.from_params({**defaults(), **params})
+        depth = cols["depth_meas"].copy()
+        valid = np.isfinite(depth)
+        if valid.any() and not valid.all():  # dropouts: the metrics need a depth at every tick
+            depth[~valid] = np.interp(t[~valid], t[valid], depth[valid])
+        thrust1, thrust2 = alloc.k * alloc.t1 * cols["volts1"], alloc.k * alloc.t2 * cols["volts2"]
+        notes.append("no /sitl/truth (not simulated): depth is the measured depth (interpolated over "
+                     f"{int((~valid).sum())} ticks without a reading), thrust the commanded force of each "
+                     "thruster K·Tᵢ·vᵢ")
+
+    mission = run.missions[0] if run.missions else None
+    traj = Trajectory(mission.waypoints if mission else [], float(ref[0]))
+    follows = mission is not None and all(traj.sample(float(tk)) == (float(r), float(rd))
+                                          for tk, r, rd in zip(t, ref, ref_rate, strict=True))
+    if not follows:
+        if mission is not None:
+            notes.append("the reference does not follow the logged mission from t = 0: settling time and "
+                         "overshoot not computed")
+        traj = Trajectory([], float(ref[0]))
+
+    events: list[tuple[float, str]] = []
+    for ev in run.events:
+        match = _EVENT.match(ev.message)
+        if ev.name == "sim" and match:
+            events.append((float(match["t"]), match["label"]))
+
+    trace = Trace(t, ref, ref_rate, depth, cols["depth_meas"], thrust1, thrust2, cols["volts1"], cols["volts2"],
+                  cols["theta_hat"], cols["sigma_hat"], cols["u_a"], cols["u_m"], cols["u_pid"])
+    m = metrics_mod.compute(t, ref, ref_rate, depth, trace.thrust, traj, [te for te, _ in events])
+    m["sim_s"] = n * float(ticks["dt"][0])  # as the runner counts it: ticks × h
+    m["wall_s"] = float(run.end_metadata["duration_s"]) if run.end_metadata and "duration_s" in run.end_metadata \
+        else math.nan
+    md = run.metadata
+    name = str(md.get("scenario") or run.path.stem)
+    scenario = Scenario(name=name, source=str(md.get("scenario_file") or run.path), description="",
+                        duration_s=m["sim_s"], seed=int(md.get("seed") or 0), controller=controller,
+                        start_depth_m=float(ref[0]), waypoints=tuple(mission.waypoints if mission else ()),
+                        params=params)
+    if run.truncated:
+        notes.append(run.note)
+    return LogReport(RunResult(scenario, controller, params, m, events, trace), notes)
+
+
+# --- rov-sim report -----------------------------------------------------------------------------
+
+def report_main(argv: Sequence[str] | None = None) -> int:
+    """``rov-sim report LOG.mcap [--out DIR]``: metrics.json and report.png of a logged run."""
+    p = _Parser(prog="rov-sim report", description="Metrics and figures of a run, from its MCAP log.")
+    p.add_argument("log", type=Path, metavar="LOG.mcap")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="output directory (default: LOG-report/ next to the log)")
+    try:
+        args = p.parse_args(list(sys.argv[1:] if argv is None else argv))
+        run = load(args.log)
+        rep = result_from_log(run)
+    except UsageError as exc:
+        print(f"rov-sim report: error: {exc}", file=sys.stderr)
+        return 2
+    out: Path = args.out if args.out is not None else args.log.with_name(f"{args.log.stem}-report")
+    from sim import report
+    from sim.cli import _metrics_json, _metrics_lines, _write_json  # the same files and lines as `rov-sim run`
+
+    try:
+        if out.exists() and not out.is_dir():
+            raise NotADirectoryError(f"--out {out}: exists and is not a directory")
+        out.mkdir(parents=True, exist_ok=True)
+        _write_json(out / "metrics.json", _metrics_json(rep.result.metrics))
+        png = report.run_report(rep.result, out / "report.png")
+    except OSError as exc:
+        print(f"rov-sim report: error: {exc}", file=sys.stderr)
+        return 1
+    for note in rep.notes:
+        print(f"{args.log}: note: {note}")
+    print(_metrics_lines(rep.result.controller, rep.result.metrics))
+    print(f"wrote {out / 'metrics.json'}, {png}")
+    return 0
+
+
+# --- rov-sim export -----------------------------------------------------------------------------
+
+def export_main(argv: Sequence[str] | None = None) -> int:
+    """``rov-sim export LOG.mcap --csv DIR``: one CSV per topic."""
+    p = _Parser(prog="rov-sim export", description="The signals of a run's MCAP log as CSV, one file per topic.")
+    p.add_argument("log", type=Path, metavar="LOG.mcap")
+    p.add_argument("--csv", type=Path, metavar="DIR", required=True, help="directory of the CSV files")
+    try:
+        args = p.parse_args(list(sys.argv[1:] if argv is None else argv))
+        run = load(args.log)
+    except UsageError as exc:
+        print(f"rov-sim export: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        if args.csv.exists() and not args.csv.is_dir():
+            raise NotADirectoryError(f"--csv {args.csv}: exists and is not a directory")
+        written = export_csv(run, args.csv)
+    except OSError as exc:
+        print(f"rov-sim export: error: {exc}", file=sys.stderr)
+        return 1
+    if run.truncated:
+        print(f"{args.log}: note: {run.note}")
+    counts = ", ".join(f"{path.name} ({len(run.topics[topic])} rows)"
+                       for topic, path in zip(run.topics, written, strict=True))
+    print(f"wrote {len(written)} files to {args.csv}: {counts}")
+    return 0
