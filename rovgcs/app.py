@@ -139,6 +139,8 @@ class GcsApp(App[int]):
     def on_mission_result(self, message: m.MissionResult) -> None:
         if message.ok:  # what the vehicle now holds: the accepted upload or the download
             self.model.vehicle_mission = message.waypoints
+        if message.ok and message.direction == "log":
+            self.model.mission = list(message.waypoints)  # the table starts from what the run flew
         self.announce(f"mission {message.direction}: {message.text}",
                       SEVERITY_INFO if message.ok else SEVERITY_WARNING)
         self.events.publish(message)

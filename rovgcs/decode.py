@@ -25,23 +25,15 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from autopilot.mavlink.statustext import StatusTextJoiner
+from autopilot.vehicle.telemetry import NAMED_VALUES, PWM_STOP, PWM_SWING
 from autopilot.vocabulary.modes import MAV_MODE_FLAG_SAFETY_ARMED
 from rovgcs.state import InspectorRow, Sample, VehicleState
 
-#: PWM of a stopped thruster and the span to full scale (ArduSub's motor convention).
-PWM_NEUTRAL = 1500.0
-PWM_SPAN = 400.0
 #: SERVO_OUTPUT_RAW channels of the vertical thrusters (1-based), in the order of THR_T1, THR_T2.
 THRUSTER_CHANNELS = (1, 2)
 
-_NAMED_FIELDS = {
-    "THETA_HAT": "theta_hat",
-    "SIGMA_HAT": "sigma_hat",
-    "U_A": "u_a",
-    "U_M": "u_m",
-    "U_PID": "u_pid",
-    "FORCE": "force",
-}
+#: The vehicle's NAMED_VALUE_FLOAT names (its telemetry module) → VehicleState fields, in order.
+_NAMED_FIELDS = dict(zip(NAMED_VALUES, ("theta_hat", "sigma_hat", "u_a", "u_m", "u_pid", "force"), strict=True))
 
 MAV_TYPE_GCS = mavlink.MAV_TYPE_GCS
 
@@ -59,7 +51,7 @@ def pwm_to_fraction(pwm: float) -> float:
     """Thruster command as a fraction of full scale (−1 … 1); 0 (channel unused) gives NaN."""
     if pwm <= 0:
         return math.nan
-    return max(-1.0, min(1.0, (pwm - PWM_NEUTRAL) / PWM_SPAN))
+    return max(-1.0, min(1.0, (pwm - PWM_STOP) / PWM_SWING))
 
 
 def _text(value: Any) -> str:

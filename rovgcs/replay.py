@@ -210,8 +210,9 @@ class ReplayData:
     def tracking_metrics(self) -> dict[str, float]:
         """The simulator's metrics (:func:`sim.metrics.compute`) over the ticks flown in AUTO.
 
-        The true depth of ``/sitl/truth`` is used when the log has it, else the measured depth.
-        Time is counted from the first AUTO tick, when the trajectory starts.
+        The true depth and thruster forces of ``/sitl/truth`` are used when the log has them, else the
+        measured depth and the controller's delivered force. Time is counted from the first AUTO
+        tick, when the trajectory starts.
         """
         if not self.waypoints or len(self.t) < 10:
             return {}
@@ -225,11 +226,14 @@ class ReplayData:
         sel = np.arange(first, len(self.t))[auto[first:]]
         t = self.t[sel] - self.t[first]
         z = c["depth"][sel]
+        thrust = c["force"][sel]
         truth = self.run.topic(TOPIC_TRUTH)
-        if len(truth) and "z" in truth.fields:
+        if len(truth) and {"z", "thrust1", "thrust2"} <= set(truth.fields):
+            # A simulated run: the true depth and thruster forces, as the simulator measures them.
             tt = (truth.log_time_ns - self._start) / 1e9
             z = np.interp(self.t[sel], tt, np.asarray(truth["z"], dtype=float))
-        thrust = c["force"][sel]
+            total = np.asarray(truth["thrust1"], dtype=float) + np.asarray(truth["thrust2"], dtype=float)
+            thrust = np.interp(self.t[sel], tt, total)
         ok = np.isfinite(z) & np.isfinite(c["reference"][sel])
         if ok.sum() < 10:
             return {}

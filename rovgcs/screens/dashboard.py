@@ -117,7 +117,9 @@ class DashboardScreen(Screen[None]):
                 yield Readout(id="controller")
                 yield Readout(id="mission-progress")
                 yield Static(id="metrics")
-                yield RichLog(id="log", max_lines=500, wrap=True, markup=False)
+                log = RichLog(id="log", max_lines=500, wrap=True, markup=False)
+                log.can_focus = False  # its arrow keys would shadow the replay's seek keys; the mouse scrolls it
+                yield log
             with Vertical(id="plots"):
                 yield TimePlot("depth and reference", "m", id="plot-depth", invert_y=True)
                 yield TimePlot("error z − r", "m", id="plot-error")
