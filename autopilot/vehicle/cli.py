@@ -163,7 +163,10 @@ def _assemble(args: argparse.Namespace, margins: Any, undo: contextlib.ExitStack
     if not args.no_log:
         log_dir = args.log_dir or DEFAULT_LOG_DIR
         try:
+            # Real time: a writer thread, so that a tick never waits for the disk. Fast time: written
+            # in the loop's own thread — the simulated clock can wait, and nothing is dropped.
             logger = RunLogger(log_dir, prefix="rov", scenario=args.scenario or "sitl",
+                               threaded=args.speedup == 1.0,
                                metadata={"process": "rov-autopilot", "rate_hz": rate, "sysid": sysid,
                                          "speedup": args.speedup, "links": links,
                                          "params_file": str(params_path)})

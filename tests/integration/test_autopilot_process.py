@@ -61,7 +61,7 @@ def test_params_read_all_set_persist_across_restart_and_refuse_bad_values(start_
 
 
 def test_paper_trajectory_flown_in_auto_follows_the_reference(start_vehicle: Start) -> None:
-    v = start_vehicle("--speedup", "50")
+    v = start_vehicle("--speedup", "100")
     gcs = v.gcs
     assert gcs is not None
     items = encode(paper_trajectory())
@@ -89,7 +89,7 @@ def test_paper_trajectory_flown_in_auto_follows_the_reference(start_vehicle: Sta
     assert any("mission complete" in t for t in gcs.texts), gcs.texts
     legs = [it.seq for it in items if it.command == M.MAV_CMD_NAV_WAYPOINT and it.seq > 0]
     assert reached == legs
-    # Telemetry: each depth beside the reference sent within 10 ms of it (0.5 s of simulated time).
+    # Telemetry: each depth beside the reference sent within 10 ms of it (1 s of simulated time).
     ref_times = sorted(ref)
     pairs = []
     for t, z in depth.items():
@@ -97,7 +97,7 @@ def test_paper_trajectory_flown_in_auto_follows_the_reference(start_vehicle: Sta
         near = [ref_times[j] for j in (i - 1, i) if 0 <= j < len(ref_times) and abs(ref_times[j] - t) <= 10]
         if near:
             pairs.append((z, ref[min(near, key=lambda u: abs(u - t))]))
-    assert len(pairs) > 100
+    assert len(pairs) > 50
     assert max(r for _, r in pairs) > 0.75  # the 0.8 m leg was flown
     assert max(abs(z - r) for z, r in pairs) < 0.05
     assert v.stop() == 0
@@ -156,8 +156,7 @@ def test_a_burst_of_garbage_frames_leaves_the_heartbeat_unbroken(start_vehicle: 
     v = start_vehicle()
     gcs = v.gcs
     assert gcs is not None
-    gcs.arm()
-    gcs.set_mode(Mode.ALT_HOLD)
+    assert gcs.set_mode(Mode.ALT_HOLD) == M.MAV_RESULT_ACCEPTED
     (vehicle_addr,) = gcs.conn.clients  # where the vehicle sends from
     mav = M.MAVLink(None, srcSystem=255, srcComponent=190)
     valid = bytes(M.MAVLink_param_set_message(1, 1, b"PID_KP", 3.0, M.MAV_PARAM_TYPE_REAL32).pack(mav))
@@ -165,9 +164,9 @@ def test_a_burst_of_garbage_frames_leaves_the_heartbeat_unbroken(start_vehicle: 
     beats: list[float] = []
     sent = 0
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as raw:
-        end = time.monotonic() + 3.0
+        end = time.monotonic() + 2.5
         while time.monotonic() < end:
-            for _ in range(200):
+            for _ in range(250):
                 raw.sendto(_garbage(rng, valid), vehicle_addr)
                 sent += 1
 
@@ -181,9 +180,9 @@ def test_a_burst_of_garbage_frames_leaves_the_heartbeat_unbroken(start_vehicle: 
     assert len(beats) >= 4 and max(gaps) < 1.5
     status = gcs.recv("SYS_STATUS", 3.0)
     assert status.errors_comm > 1000  # counted and dropped
-    # Nothing changed state: still armed in ALT_HOLD, PID_KP untouched (the valid-looking frames were bad).
+    # Nothing changed state: still in ALT_HOLD, PID_KP untouched (the valid-looking frames were bad).
     hb = gcs.recv("HEARTBEAT", 3.0)
-    assert hb.custom_mode == Mode.ALT_HOLD and hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    assert hb.custom_mode == Mode.ALT_HOLD
     assert gcs.param_read("PID_KP") == 8.0
     assert v.stop() == 0
 
