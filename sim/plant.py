@@ -45,7 +45,7 @@ class Plant:
     B − W; with ``ops=ARRAY`` they are arrays of length ``n`` (one vehicle per element).
     """
 
-    __slots__ = ("_cache_dt", "_ea", "_eh", "_lagged", "_unit_t", "buoy", "buoyancy_delta", "current",
+    __slots__ = ("_cache_dt", "_ea", "_eh", "_h6", "_hh", "_lagged", "_unit_t", "buoy", "buoyancy_delta", "current",
                  "d_lin", "d_quad", "db", "dl_m", "dq_m", "f1", "f2", "f_ext", "heave", "inv_m", "j", "k", "n",
                  "neg_buoy_m", "ops", "t1", "t2", "tau", "vehicle", "vmax", "w", "z")
 
@@ -71,7 +71,7 @@ class Plant:
         self._unit_t = self.t1 == 1.0 and self.t2 == 1.0
         self._lagged = self.tau > 0.0
         self._cache_dt = -1.0
-        self._ea = self._eh = 0.0
+        self._ea = self._eh = self._hh = self._h6 = 0.0
         self.reset()
 
     def _as(self, value: Any) -> Any:
@@ -113,6 +113,7 @@ class Plant:
             self._cache_dt = dt
             self._ea = math.exp(-dt / self.tau) if self.tau > 0.0 else 0.0
             self._eh = math.exp(-0.5 * dt / self.tau) if self.tau > 0.0 else 0.0
+            self._hh, self._h6 = 0.5 * dt, dt / 6.0
         ea, eh = self._ea, self._eh
         scalar = self.n is None
         g1 = self._thrust_target(v1)
@@ -140,7 +141,7 @@ class Plant:
         c1 = c + tau_1 * inv_m
         z0, w0 = self.z, self.w
         h = dt
-        hh = 0.5 * dt
+        hh = self._hh
         wr = w0 - wc if wc else w0
         k1 = c0 - (dl + dq * abs(wr)) * wr
         w2 = w0 + hh * k1
@@ -152,8 +153,9 @@ class Plant:
         w4 = w0 + h * k3
         wr = w4 - wc if wc else w4
         k4 = c1 - (dl + dq * abs(wr)) * wr
-        w = w0 + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-        z = z0 + (h / 6.0 * j) * (w0 + 2.0 * (w2 + w3) + w4)
+        h6 = self._h6
+        w = w0 + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+        z = z0 + (h6 * j if j != 1.0 else h6) * (w0 + 2.0 * (w2 + w3) + w4)
         if scalar and z >= 0.0:  # the usual case, without a call
             self.z, self.w = z, w
         else:

@@ -127,7 +127,12 @@ class DepthSensorModel:
         spec = self.spec
         y = z + spec.bias_m if spec.bias_m else z
         if spec.noise_m > 0.0:
-            y = y + spec.noise_m * self._noise()
+            bi = self._bi
+            if bi < _BLOCK and self.n is None:  # the per-tick path of a single run, without a call
+                self._bi = bi + 1
+                y = y + spec.noise_m * self._block[bi]
+            else:
+                y = y + spec.noise_m * self._noise()
         res = spec.resolution_m
         if res > 0.0:
             # Round half to even in both cases, so that a batch reproduces single runs bit for bit.
