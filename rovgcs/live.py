@@ -25,6 +25,7 @@ from autopilot.mavlink.mission_client import MissionBusy, MissionClient, Mission
 from autopilot.mavlink.mission_client import MissionProgress as MissionStep
 from autopilot.mavlink.param_wire import shortest_float32
 from autopilot.mavlink.params_client import FetchDone, ParamClient, ParamReceived, SetOutcome, SetResult
+from autopilot.mavlink.router import Router
 from autopilot.mavlink.wire import COMP_GCS, GCS_SYSID, Encoder, Message, Peer, mav
 from autopilot.vocabulary.mission import MissionError, MissionLimits, Waypoint, decode, encode
 from autopilot.vocabulary.modes import Mode
@@ -133,6 +134,10 @@ class LiveLink(TelemetrySource, VehicleCommands):
         self._commands = CommandClient(self._target_sysid, self._target_compid)
         self._mission = MissionClient(self._target_sysid, self._target_compid)
         self._uploading: tuple[Waypoint, ...] = ()
+        # The ground side of the shared machinery: messages reach each client by id, timers by poll.
+        self._router = Router(GCS_SYSID, COMP_GCS)
+        for machine in (self._params, self._mission, self._commands):
+            self._router.add(machine)
         self._vehicle: Peer | None = None
         self._samples: list[Sample] = []
         self._param_batch: dict[str, float] = {}
@@ -180,25 +185,17 @@ class LiveLink(TelemetrySource, VehicleCommands):
                 conn.write(self._encoder.pack(msg))
 
     def _handle(self, msg: Message, now: float) -> list[Message]:
-        out: list[Message] = []
         for event in self._monitor.handle(msg, now):
             self._link_event(event, now)
         self._stats.add(msg)
         if self._vehicle is None or Peer.of(msg) != self._vehicle:
-            return out  # telemetry and answers count only from the vehicle we talk to
+            return []  # telemetry and answers count only from the vehicle we talk to
         result = self._decoder.apply(msg)
         if isinstance(result, Sample):
             self._samples.append(result)
         elif isinstance(result, StatusText):
             self._post(m.VehicleText(result.time, result.severity, result.text))
-        msg_id = msg.get_msgId()
-        if msg_id in ParamClient.handles:
-            out += self._params.handle(msg, now)
-        if msg_id in CommandClient.handles:
-            out += self._commands.handle(msg, now)
-        if msg_id in MissionClient.handles:
-            out += self._mission.handle(msg, now)
-        return out
+        return self._router.handle(msg, now)
 
     def _link_event(self, event: object, now: float) -> None:
         if isinstance(event, PeerFound) and self._vehicle is None:
@@ -216,7 +213,7 @@ class LiveLink(TelemetrySource, VehicleCommands):
     def _poll(self, now: float) -> list[Message]:
         for event in self._monitor.poll(now):
             self._link_event(event, now)
-        out = self._params.poll(now) + self._commands.poll(now) + self._mission.poll(now)
+        out = self._router.poll(now)
         for ev in self._params.take_events():
             if isinstance(ev, ParamReceived):
                 self._param_batch[ev.name] = ev.value
