@@ -355,7 +355,11 @@ class Vehicle:
             self.rec.event(f"mode {previous.name} -> {mode.name}")
 
     def request_mode(self, mode: Mode) -> str:
-        """Operator mode change; returns "" when done or the reason it was refused."""
+        """Operator mode change; returns "" when done or the reason it was refused.
+
+        A request for the mode already in force changes nothing (ground stations repeat them)."""
+        if mode is self.mode:
+            return ""
         reason = self.health.reason(self.t)
         if mode in CLOSED_LOOP_MODES and reason:
             return f"{mode.name} needs the depth sensor: {reason}"
