@@ -158,6 +158,7 @@ class Vehicle:
         self._out: ControlOutputs | None = None
         self._inputs: ControlInputs | None = None
         self._blind = False
+        self._sensor_reason = "no depth reading yet"
         self._announced_surface = False
         self._reading = SensorReading(math.nan)
         self._boot = 0.0
@@ -220,7 +221,7 @@ class Vehicle:
         self._reading = reading
         applied = float(self._out.force) if self._out is not None else 0.0
         depth = self.health.update(t, reading.depth, applied)
-        reason = self.health.reason(t)
+        reason = self._sensor_reason = self.health.reason(t)
         estimate = self.depth_estimate
         for ev in self.failsafes.check(armed=self.armed, gcs_age=self.gcs.heartbeat_age(now),
                                        sensor_reason=reason, depth=estimate):
@@ -233,7 +234,9 @@ class Vehicle:
             if blind:
                 self.announce("no trusted depth: thrusters off, rising on buoyancy", Severity.CRITICAL)
             elif self.armed:
-                self.reference.enter(self.mode, t, estimate if estimate is not None else 0.0)
+                # The observer coasted through the outage: restart the mode from the fresh reading.
+                here = depth if math.isfinite(depth) else (estimate if estimate is not None else 0.0)
+                self.reference.enter(self.mode, t, here)
         if self.mode is Mode.MANUAL and now - self._stick_at > STICK_TIMEOUT:
             self.reference.set_stick(500.0)
         if self.armed and not blind:
@@ -289,7 +292,7 @@ class Vehicle:
         last = self.health.last_valid
         s.depth_meas = last if last is not None else math.nan
         s.pressure, s.temperature = rd.pressure, rd.temperature
-        s.sensor_healthy = not self.health.reason(self.t)
+        s.sensor_healthy = not self._sensor_reason
         s.roll, s.pitch = rd.roll, rd.pitch
         s.ref, s.ref_rate = self.reference.r, self.reference.r_dot
         s.volts1, s.volts2, s.force = float(out.volts1), float(out.volts2), float(out.force)
