@@ -231,18 +231,27 @@ def replay(run: Run, overrides: Mapping[str, float] | None = None) -> Replay:
     changes: list[tuple[int, int]] = []
     inp = ControlInputs(0.0, 0.0)
     nan = math.nan
-    for rec in records:
-        v = rec["params_version"]
-        if v != version:
-            version = int(v)
-            ctl.set_params(in_force(version_values(version)))
-            changes.append((int(rec["tick"]), version))
-        depth = rec["depth_meas"]
-        # Values as decoded from the log (Python floats, bools): what the controller was given.
-        inp.depth = nan if depth is None else depth
-        inp.ref, inp.ref_rate = rec["ref"], rec["ref_rate"]
-        inp.roll, inp.pitch, inp.active = rec["roll"], rec["pitch"], rec["active"]
-        o = step(inp, rec["dt"])
+    for i, rec in enumerate(records):
+        try:
+            v = rec["params_version"]
+            if v != version:
+                version = int(v)
+                ctl.set_params(in_force(version_values(version)))
+                changes.append((int(rec["tick"]), version))
+            # Values as decoded from the log (Python floats, bools): what the controller was given;
+            # null (a NaN or infinity when logged) back to NaN.
+            depth, ref, ref_rate, roll, pitch = (rec["depth_meas"], rec["ref"], rec["ref_rate"], rec["roll"],
+                                                 rec["pitch"])
+            inp.depth = nan if depth is None else depth
+            inp.ref = nan if ref is None else ref
+            inp.ref_rate = nan if ref_rate is None else ref_rate
+            inp.roll = nan if roll is None else roll
+            inp.pitch = nan if pitch is None else pitch
+            inp.active = rec["active"]
+            o = step(inp, rec["dt"])
+        except (KeyError, TypeError, ValueError) as exc:  # a malformed record, not a controller result
+            raise ReplayError(f"{run.path}: {TOPIC_TICK} message #{i} cannot be replayed: "
+                              f"{type(exc).__name__}: {exc}") from None
         for ap, x in zip(appends, outputs_of(o), strict=True):
             ap(x)
     tick_data = run.topic(TOPIC_TICK)

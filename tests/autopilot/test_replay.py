@@ -248,10 +248,13 @@ def test_bad_files_exit_2_with_one_line(tmp_path: Path, short_log: Path,
     no_params = rewrite(short_log, tmp_path / "no-params.mcap",
                         lambda topic, i, p: None if topic == TOPIC_PARAMS else p)
     late = rewrite(short_log, tmp_path / "late.mcap", lambda topic, i, p: None if topic == TOPIC_TICK and i < 5 else p)
+    garbled = rewrite(short_log, tmp_path / "garbled.mcap",
+                      lambda topic, i, p: {**p, "ref": "deep"} if topic == TOPIC_TICK and i == 10 else p)
     for path, message in [(tmp_path / "missing.mcap", "no such file"), (text, "not an MCAP file"),
                           (empty, "empty file"), (tmp_path, "directory"),
                           (params_only, "no /controller/tick"), (gap, "tick 299 is followed by tick 301"),
-                          (no_params, "no /params"), (late, "first logged tick is 5")]:
+                          (no_params, "no /params"), (late, "first logged tick is 5"),
+                          (garbled, "message #10 cannot be replayed")]:
         assert main([str(path)]) == 2, path
         assert message in _one_line(capsys), path
 
