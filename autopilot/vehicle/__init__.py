@@ -8,11 +8,13 @@ Layout (each module holds one subject):
   overrun accounting.
 * :mod:`~autopilot.vehicle.sensor_health` — depth-sensor validity (NaN, out of range, stuck).
 * :mod:`~autopilot.vehicle.reference` — the flight modes as reference generators r(t), ṙ(t).
-* :mod:`~autopilot.vehicle.arming` — pre-arm checks.
+* :mod:`~autopilot.vehicle.arming` — pre-arm checks; the phase margin computed in a child process.
 * :mod:`~autopilot.vehicle.failsafe` — GCS loss, sensor and depth-limit failsafes (clock-free).
 * :mod:`~autopilot.vehicle.telemetry` — MAVLink messages built from a vehicle snapshot.
 * :mod:`~autopilot.vehicle.vehicle` — the composition: one ``tick`` and one ``handle`` per message.
 * :mod:`~autopilot.vehicle.links` — sockets (pymavlink connections) with per-link intake and rates.
+* :mod:`~autopilot.vehicle.ftp` — MAVFTP answered with NAKs (no file system), so clients fall back fast.
+* :mod:`~autopilot.vehicle.persist` — atomic saving of accepted parameter changes, off the loop.
 * :mod:`~autopilot.vehicle.loop` — the real-time runner: signals, pacing, I/O budget.
 * :mod:`~autopilot.vehicle.cli` — ``rov-autopilot`` options; the composition root (``--sitl``).
 """
