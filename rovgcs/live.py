@@ -46,6 +46,13 @@ HEARTBEAT_PERIOD = 1.0
 
 Request = Callable[[float], list[Message]]
 
+#: POSITION_TARGET_TYPEMASK of a depth-only set-point: every field but z is ignored.
+DEPTH_ONLY = (mav.POSITION_TARGET_TYPEMASK_X_IGNORE | mav.POSITION_TARGET_TYPEMASK_Y_IGNORE
+              | mav.POSITION_TARGET_TYPEMASK_VX_IGNORE | mav.POSITION_TARGET_TYPEMASK_VY_IGNORE
+              | mav.POSITION_TARGET_TYPEMASK_VZ_IGNORE | mav.POSITION_TARGET_TYPEMASK_AX_IGNORE
+              | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE
+              | mav.POSITION_TARGET_TYPEMASK_YAW_IGNORE | mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
+
 
 class LiveLink(TelemetrySource, VehicleCommands):
     """A vehicle over MAVLink 2; ``connection`` is a pymavlink connection string."""
@@ -91,6 +98,14 @@ class LiveLink(TelemetrySource, VehicleCommands):
 
     def set_mode(self, mode: Mode) -> None:
         self._request(lambda now: self._commands.set_mode(mode, now))
+
+    def set_depth(self, depth: float) -> None:
+        self._request(lambda now: [self._depth_target(depth)])
+
+    def _depth_target(self, depth: float) -> Message:
+        return mav.MAVLink_set_position_target_local_ned_message(
+            0, self._params.target_sysid, self._params.target_compid, mav.MAV_FRAME_LOCAL_NED, DEPTH_ONLY,
+            0.0, 0.0, depth, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def fetch_params(self) -> None:
         self._request(lambda now: self._params.fetch_all(now))

@@ -51,6 +51,10 @@ class VehicleCommands(ABC):
     def set_mode(self, mode: Mode) -> None: ...
 
     @abstractmethod
+    def set_depth(self, depth: float) -> None:
+        """A GUIDED depth set-point (m, positive down); the vehicle answers with its new target."""
+
+    @abstractmethod
     def upload_mission(self, waypoints: Sequence[Waypoint]) -> None: ...
 
     @abstractmethod

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from rovgcs.app import GcsApp
 
 #: Actions that need a live vehicle, and those that need a replay.
-LIVE_ACTIONS = {"arm", "mode"}
+LIVE_ACTIONS = {"arm", "mode", "depth"}
 REPLAY_ACTIONS = {"play", "faster", "slower", "seek", "step", "goto"}
 
 SEVERITY_STYLES = {0: "bold red", 1: "bold red", 2: "bold red", 3: "red", 4: "yellow", 5: "cyan"}
@@ -94,6 +94,7 @@ class DashboardScreen(Screen[None]):
         Binding("h", "mode('ALT_HOLD')", "Depth hold"),
         Binding("u", "mode('AUTO')", "Auto"),
         Binding("g", "mode('GUIDED')", "Guided", show=False),
+        Binding("d", "depth", "Go to depth"),
         Binding("s", "mode('SURFACE')", "Surface"),
         Binding("n", "mode('MANUAL')", "Manual", show=False),
         Binding("w", "window", "Window"),
@@ -121,9 +122,9 @@ class DashboardScreen(Screen[None]):
                 log.can_focus = False  # its arrow keys would shadow the replay's seek keys; the mouse scrolls it
                 yield log
             with Vertical(id="plots"):
-                yield TimePlot("depth and reference", "m", id="plot-depth", invert_y=True)
-                yield TimePlot("error z − r", "m", id="plot-error")
-                yield TimePlot("thrust", "% of full scale", id="plot-thrust")
+                yield TimePlot("depth and reference", "m", id="plot-depth", invert_y=True, min_span=0.2)
+                yield TimePlot("error z − r", "m", id="plot-error", min_span=0.05)
+                yield TimePlot("thrust", "% of full scale", id="plot-thrust", ylim=(-105.0, 105.0))
         yield Footer()
 
     def on_mount(self) -> None:
@@ -173,8 +174,9 @@ class DashboardScreen(Screen[None]):
         w = model.history.window(model.window)
         xlim = None
         if len(w) and model.window > 0:
+            # A fixed-width window once it is full; until then the data fills it from the left.
             t_end = float(w["t"][-1])
-            xlim = (t_end - model.window, t_end)
+            xlim = (max(t_end - model.window, float(w["t"][0])), t_end)
         self.query_one("#plot-depth", TimePlot).show(
             [Series("reference", w["t"], w["reference"], "orange1"), Series("depth", w["t"], w["depth"], "cyan")], xlim)
         self.query_one("#plot-error", TimePlot).show([Series("z − r", w["t"], w["error"], "red")], xlim)
@@ -216,6 +218,34 @@ class DashboardScreen(Screen[None]):
         mode = Mode.from_name(name)
         self.app.commands.set_mode(mode)
         self.app.announce(f"mode {mode.name} requested")
+
+    def action_depth(self) -> None:
+        """GUIDED: ask for a depth, send it as the set-point and enter GUIDED if not there yet."""
+        commands = self.app.commands
+        if commands is None:
+            return
+        depth_max = self.app.model.param_value("DEPTH_MAX")
+
+        def check(text: str) -> str | None:
+            try:
+                depth = float(text)
+            except ValueError:
+                return f"{text!r} is not a depth in metres"
+            if not 0.0 <= depth <= depth_max:
+                return f"{depth:g} m is outside [0, {depth_max:g}] m (DEPTH_MAX)"
+            return None
+
+        def done(text: str | None) -> None:
+            if text is None:
+                return
+            commands.set_depth(float(text))
+            self.app.announce(f"GUIDED depth set-point {float(text):g} m sent")
+            if self.app.model.state.custom_mode != Mode.GUIDED:
+                commands.set_mode(Mode.GUIDED)
+
+        current = self.app.model.state.reference
+        self.app.push_screen(PromptScreen("Go to depth (m, positive down), in GUIDED:",
+                                          "" if math.isnan(current) else f"{current:.2f}", check), done)
 
     def action_window(self) -> None:
         model = self.app.model

@@ -71,7 +71,7 @@ class MissionScreen(Screen[None]):
                 yield Static(id="summary")
                 yield ProgressBar(id="transfer", total=1, show_eta=False)
                 yield Static(id="transfer-status")
-            yield TimePlot("reference profile r(t)", "m", id="preview", invert_y=True)
+            yield TimePlot("reference profile r(t)", "m", id="preview", invert_y=True, min_span=0.2)
         yield Footer()
 
     def on_mount(self) -> None:

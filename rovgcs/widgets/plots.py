@@ -40,11 +40,18 @@ class Series:
     color: str = "cyan"
 
 
-def nice_limits(lo: float, hi: float) -> tuple[float, float]:
-    """A y range that contains [lo, hi] with a little headroom (and a non-zero span)."""
+def nice_limits(lo: float, hi: float, min_span: float = 0.0) -> tuple[float, float]:
+    """A y range that contains [lo, hi] with a little headroom, at least ``min_span`` wide.
+
+    The minimum span keeps sensor noise from filling the plot when nothing happens (a vehicle at
+    rest shows a flat line, not millimetre wiggles blown up to full height).
+    """
     if not (math.isfinite(lo) and math.isfinite(hi)):
-        return 0.0, 1.0
+        return 0.0, max(min_span, 1.0)
     span = hi - lo
+    if span < min_span:
+        mid = 0.5 * (lo + hi)
+        return mid - 0.5 * min_span, mid + 0.5 * min_span
     if span <= 1e-12:
         pad = max(abs(hi) * 0.1, 0.05)
         return lo - pad, hi + pad
@@ -93,11 +100,14 @@ class TimePlot(Widget):
     TimePlot { width: 1fr; height: 1fr; }
     """
 
-    def __init__(self, title: str, ylabel: str, *, id: str | None = None, invert_y: bool = False) -> None:
+    def __init__(self, title: str, ylabel: str, *, id: str | None = None, invert_y: bool = False,
+                 min_span: float = 0.0, ylim: tuple[float, float] | None = None) -> None:
         super().__init__(id=id)
         self.title_text = title
         self.ylabel_text = ylabel
         self.invert_y = invert_y
+        self.min_span = min_span
+        self.fixed_ylim = ylim
         self.renders = 0
         self.points = 0
         self._series: Sequence[Series] = ()
@@ -126,9 +136,12 @@ class TimePlot(Widget):
             xlim = (lo, hi if hi > lo else lo + 1.0)
         else:
             xlim = (0.0, 1.0)
+        if self.fixed_ylim is not None:
+            return xlim, self.fixed_ylim
         if not ys:
-            return xlim, (0.0, 1.0)
-        return xlim, nice_limits(min(float(np.min(y)) for y in ys), max(float(np.max(y)) for y in ys))
+            return xlim, nice_limits(math.nan, math.nan, self.min_span)
+        lo, hi = min(float(np.min(y)) for y in ys), max(float(np.max(y)) for y in ys)
+        return xlim, nice_limits(lo, hi, self.min_span)
 
     def on_resize(self) -> None:
         self._strips = None

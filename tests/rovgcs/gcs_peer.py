@@ -94,15 +94,16 @@ class PeerVehicle:
             out += self.texts.make("Armed" if self.armed else "Disarmed", Severity.INFO)
         elif msg.command == mav.MAV_CMD_DO_SET_MODE:
             try:
-                self.mode = Mode(int(msg.param2))
+                mode = Mode(int(msg.param2))
             except ValueError:
                 result = mav.MAV_RESULT_DENIED
             else:
-                if self.mode is Mode.AUTO:
-                    if not self.mission.waypoints:
-                        result = mav.MAV_RESULT_DENIED
-                        out += self.texts.make("AUTO refused: no mission", Severity.WARNING)
-                    self.auto_start = now
+                if mode is Mode.AUTO and not self.mission.waypoints:
+                    result = mav.MAV_RESULT_DENIED
+                    out += self.texts.make("AUTO refused: no mission", Severity.WARNING)
+                else:
+                    self.mode = mode
+                    self.auto_start = now if mode is Mode.AUTO else self.auto_start
         else:
             result = mav.MAV_RESULT_UNSUPPORTED
         return [*out, mav.MAVLink_command_ack_message(msg.command, result)]

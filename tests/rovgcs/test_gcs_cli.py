@@ -50,10 +50,16 @@ class Terminal:
         return text in self.screen
 
     def children(self) -> list[int]:
-        pids = []
-        for task in Path(f"/proc/{self.process.pid}/task").iterdir():
-            pids += [int(p) for p in (task / "children").read_text().split()]
-        return pids
+        return children_of(self.process.pid)
+
+    def descendants(self) -> list[int]:
+        """Children, grandchildren… (the vehicle runs a worker process of its own)."""
+        out, todo = [], self.children()
+        while todo:
+            pid = todo.pop()
+            out.append(pid)
+            todo += children_of(pid)
+        return out
 
     def wait(self, timeout: float) -> int | None:
         deadline = time.monotonic() + timeout
@@ -66,6 +72,16 @@ class Terminal:
             os.killpg(self.process.pid, signal.SIGKILL)
         self.process.wait()
         os.close(self.master)
+
+
+def children_of(pid: int) -> list[int]:
+    pids: list[int] = []
+    try:
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            pids += [int(p) for p in (task / "children").read_text().split()]
+    except FileNotFoundError:
+        pass
+    return pids
 
 
 def gone(pid: int, timeout: float) -> bool:
@@ -90,12 +106,12 @@ def test_sitl_shows_a_live_vehicle_and_quits_with_its_child(tmp_path: Path) -> N
     term = Terminal(sitl_args(tmp_path), tmp_path)
     try:
         assert term.read_until(b"LINK OK", 30.0), "no live vehicle on the screen"
-        children = term.children()
-        assert len(children) == 1
+        assert len(term.children()) == 1
         assert term.read_until(b"submarine", 5.0)
+        processes = term.descendants()
         os.write(term.master, b"\x11")  # ctrl+q
         assert term.wait(15.0) == 0
-        assert gone(children[0], 5.0), "the simulated vehicle outlived the GCS"
+        assert all(gone(pid, 5.0) for pid in processes), "the simulated vehicle outlived the GCS"
         assert list(tmp_path.glob("*.mcap")), "the vehicle wrote its log"
     finally:
         term.close()
@@ -106,11 +122,12 @@ def test_the_vehicle_ends_when_the_gcs_is_killed(tmp_path: Path, sig: signal.Sig
     term = Terminal(sitl_args(tmp_path), tmp_path)
     try:
         assert term.read_until(b"LINK OK", 30.0)
-        (child,) = term.children()
+        assert len(term.children()) == 1
+        processes = term.descendants()
         term.process.send_signal(sig)
         term.wait(10.0)
         assert term.process.poll() is not None
-        assert gone(child, 10.0), f"the simulated vehicle survived {sig.name} of the GCS"
+        assert all(gone(pid, 10.0) for pid in processes), f"the simulated vehicle survived {sig.name} of the GCS"
     finally:
         term.close()
 

@@ -5,14 +5,15 @@ from __future__ import annotations
 import asyncio
 
 from gcs_helpers import text_of, wait_for
-from gcs_peer import PeerVehicle
+from gcs_peer import QUIET_HZ, PeerVehicle
+from textual.widgets import Input
 
 from autopilot.mavlink.wire import mav
 from autopilot.vocabulary.modes import Mode
 from rovgcs.app import GcsApp
-from rovgcs.live import LiveLink
+from rovgcs.live import DEPTH_ONLY, LiveLink
 from rovgcs.sitl import free_udp_port
-from rovgcs.widgets.dialogs import ConfirmScreen
+from rovgcs.widgets.dialogs import ConfirmScreen, PromptScreen
 
 
 def test_dashboard_shows_the_vehicle_and_arms_it_after_confirmation() -> None:
@@ -70,5 +71,27 @@ def test_link_loss_and_reconnection_are_announced() -> None:
                 peer.silent.clear()
                 await wait_for(pilot, lambda: "LINK OK" in text_of(bar), what="the reconnection")
                 assert any("link regained" in line.text for line in app.model.log)
+
+    asyncio.run(run())
+
+
+def test_go_to_depth_sends_a_guided_set_point() -> None:
+    async def run() -> None:
+        port = free_udp_port()
+        app = GcsApp(LiveLink(f"udpin:127.0.0.1:{port}"))
+        with PeerVehicle(port, rate_hz=QUIET_HZ) as peer:
+            async with app.run_test(size=(140, 45)) as pilot:
+                await wait_for(pilot, lambda: app.model.link.connected)
+                await pilot.press("d")
+                assert isinstance(app.screen, PromptScreen)
+                app.screen.query_one("#answer", Input).value = "9"
+                await pilot.press("enter")
+                assert "outside [0, 5] m (DEPTH_MAX)" in text_of(app.screen.query_one("#error"))
+                app.screen.query_one("#answer", Input).value = "1.5"
+                await pilot.press("enter")
+                await wait_for(pilot, lambda: peer.commands("SET_POSITION_TARGET_LOCAL_NED"), what="the set-point")
+                target = peer.commands("SET_POSITION_TARGET_LOCAL_NED")[0]
+                assert target.z == 1.5 and target.type_mask == DEPTH_ONLY and target.target_system == 1
+                await wait_for(pilot, lambda: app.model.state.mode_name == "GUIDED", what="GUIDED")
 
     asyncio.run(run())
