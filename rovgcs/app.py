@@ -98,6 +98,15 @@ class GcsApp(App[int]):
     # --- messages from the source ------------------------------------------------------------
 
     def on_telemetry_batch(self, message: m.TelemetryBatch) -> None:
+        before = self.model.state
+        if message.state.in_failsafe != before.in_failsafe and before.system_status is not None:
+            if message.state.in_failsafe:
+                self.announce(f"FAILSAFE: the vehicle reports {message.state.status_name}", 2)
+                self.notify("vehicle in FAILSAFE", severity="error")
+            else:
+                self.announce("failsafe cleared")
+        if message.state.depth_sensor_ok is False and before.depth_sensor_ok is not False:
+            self.announce("the vehicle reports its depth sensor unhealthy", 2)
         self.model.state = message.state
         if message.reset:
             self.model.history.clear()

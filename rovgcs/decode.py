@@ -11,8 +11,8 @@ What the vehicle sends, and where it lands (DESIGN.md, "Interoperability choices
 * POSITION_TARGET_LOCAL_NED.z → reference depth;
 * SERVO_OUTPUT_RAW → thrust per vertical thruster, as a fraction of full scale around 1500 µs;
 * NAMED_VALUE_FLOAT THETA_HAT, SIGMA_HAT, U_A, U_M, U_PID, FORCE → the controller's internals;
-* MISSION_CURRENT → mission progress; STATUSTEXT (chunks joined) → the message log; SYS_STATUS,
-  SCALED_PRESSURE2.
+* MISSION_CURRENT → mission progress; STATUSTEXT (chunks joined) → the message log; SYS_STATUS →
+  depth-sensor health; SCALED_PRESSURE2.
 """
 
 from __future__ import annotations
@@ -140,6 +140,9 @@ class TelemetryDecoder:
     def _sys_status(self, msg: Any) -> None:
         # UINT16_MAX means "not measured".
         self.state.battery_v = math.nan if msg.voltage_battery == 0xFFFF else msg.voltage_battery / 1000.0
+        sensor = mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+        if msg.onboard_control_sensors_present & sensor:
+            self.state.depth_sensor_ok = bool(msg.onboard_control_sensors_health & sensor)
         return None
 
     def _pressure(self, msg: Any) -> None:

@@ -77,6 +77,8 @@ class VehicleState:
     pressure_hpa: float = NAN
     water_temp_c: float = NAN
     battery_v: float = NAN
+    #: SYS_STATUS says the depth (absolute pressure) sensor is healthy; None until reported.
+    depth_sensor_ok: bool | None = None
     mission_seq: int | None = None
     mission_total: int | None = None
     #: Named values the vehicle sends that the dashboard has no field for, kept for the inspector.

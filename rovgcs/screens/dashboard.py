@@ -56,7 +56,11 @@ def vehicle_text(s: VehicleState) -> Text:
     out = Text()
     out.append(f"{armed:<9}", style="bold red" if s.armed else "bold green")
     out.append(f"  {s.mode_name:<9}", style="bold")
-    out.append(f"  {s.status_name}\n", style="bold red" if s.in_failsafe else "")
+    status = f"FAILSAFE ({s.status_name})" if s.in_failsafe else s.status_name
+    out.append(f"  {status}", style="bold red" if s.in_failsafe else "")
+    if s.depth_sensor_ok is False:
+        out.append("  DEPTH SENSOR FAULT", style="bold red")
+    out.append("\n")
     out.append(f"depth     {fmt(s.depth, 'm')}\n")
     out.append(f"reference {fmt(s.reference, 'm')}\n")
     out.append(f"error     {fmt(s.error, 'm', signed=True)}\n")

@@ -54,6 +54,8 @@ class PeerVehicle:
         self.encoder = Encoder(1, mav.MAV_COMP_ID_AUTOPILOT1)
         self.intake = FrameIntake()
         self.armed = False
+        self.failsafe = False
+        self.sensor_ok = True
         self.mode = Mode.MANUAL
         self.depth = 0.0
         self.reference = 0.0
@@ -130,8 +132,15 @@ class PeerVehicle:
     def _heartbeat(self) -> Message:
         base = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
         state = mav.MAV_STATE_ACTIVE if self.armed else mav.MAV_STATE_STANDBY
+        if self.failsafe:
+            state = mav.MAV_STATE_CRITICAL
         return mav.MAVLink_heartbeat_message(MAV_TYPE_SUBMARINE, MAV_AUTOPILOT_ARDUPILOTMEGA, base,
                                              int(self.mode), state, 3)
+
+    def _sys_status(self) -> Message:
+        sensor = mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+        return mav.MAVLink_sys_status_message(sensor, sensor, sensor if self.sensor_ok else 0, 100, 0xFFFF, -1, -1,
+                                              0, 0, 0, 0, 0, 0)
 
     def _run(self) -> None:
         boot = time.monotonic()
@@ -156,7 +165,7 @@ class PeerVehicle:
             self.send(self.params.poll(now) + self.mission.poll(now))
             if now >= next_hb:
                 next_hb = now + 1.0 / self.heartbeat_hz
-                self.send([self._heartbeat(), self.mission.current_message()])
+                self.send([self._heartbeat(), self.mission.current_message(), self._sys_status()])
             if now >= next_tel:
                 next_tel += 1.0 / self.rate_hz
                 if next_tel < now:  # fell behind (a loaded test machine): do not burst

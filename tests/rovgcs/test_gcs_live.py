@@ -6,8 +6,9 @@ import asyncio
 
 from gcs_helpers import text_of, wait_for
 from gcs_peer import QUIET_HZ, PeerVehicle
-from textual.widgets import Input
+from textual.widgets import Input, RichLog
 
+from autopilot.mavlink.statustext import Severity
 from autopilot.mavlink.wire import mav
 from autopilot.vocabulary.modes import Mode
 from rovgcs.app import GcsApp
@@ -93,5 +94,27 @@ def test_go_to_depth_sends_a_guided_set_point() -> None:
                 target = peer.commands("SET_POSITION_TARGET_LOCAL_NED")[0]
                 assert target.z == 1.5 and target.type_mask == DEPTH_ONLY and target.target_system == 1
                 await wait_for(pilot, lambda: app.model.state.mode_name == "GUIDED", what="GUIDED")
+
+    asyncio.run(run())
+
+
+def test_failsafe_sensor_fault_and_statustext_are_shown() -> None:
+    async def run() -> None:
+        port = free_udp_port()
+        app = GcsApp(LiveLink(f"udpin:127.0.0.1:{port}"))
+        with PeerVehicle(port, rate_hz=5.0) as peer:
+            async with app.run_test(size=(140, 45)) as pilot:
+                vehicle = app.screen.query_one("#vehicle")
+                await wait_for(pilot, lambda: "STANDBY" in text_of(vehicle))
+                peer.failsafe, peer.sensor_ok = True, False
+                peer.send(peer.texts.make("Failsafe: no valid depth for 0.5 s, surfacing", Severity.CRITICAL))
+                await wait_for(pilot, lambda: "FAILSAFE (CRITICAL)" in text_of(vehicle), what="the failsafe")
+                assert "DEPTH SENSOR FAULT" in text_of(vehicle)
+                log = app.screen.query_one("#log", RichLog)
+                await wait_for(pilot, lambda: any("surfacing" in line.text for line in log.lines))
+                assert any("FAILSAFE: the vehicle reports CRITICAL" in line.text for line in app.model.log)
+                peer.failsafe, peer.sensor_ok = False, True
+                await wait_for(pilot, lambda: "FAILSAFE" not in text_of(vehicle), what="the recovery")
+                assert any(line.text == "failsafe cleared" for line in app.model.log)
 
     asyncio.run(run())
