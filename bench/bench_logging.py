@@ -19,6 +19,7 @@ Prints, for a /controller/tick payload produced by the real controller:
 from __future__ import annotations
 
 import argparse
+import gc
 import math
 import os
 import statistics
@@ -251,6 +252,8 @@ def main() -> None:
         bench_file(payloads[:10_000], d)
         print(f"7. reading a log of {n} ticks:")
         bench_reader(n, d)
+        del payloads  # a real run does not carry 41 000 live dicts: they would slow its garbage collector
+        gc.collect()
         print("8. rov-sim run paper-tracking (410 s at 100 Hz), fast time:")
         bench_sim_run(2 if args.quick else args.repeats, d)
 
