@@ -60,7 +60,7 @@ _LITTLE = sys.byteorder == "little"
 _NO_TIME = 1 << 64
 
 
-def _compressor(name: str) -> tuple[str, Callable[[bytes], bytes]]:
+def _compressor(name: str) -> tuple[str, Callable[[bytes | bytearray], bytes]]:
     """(MCAP compression name, compress function) for ``zstd``, ``lz4`` or ``none``."""
     if name == "zstd":
         import zstandard
