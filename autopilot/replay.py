@@ -43,6 +43,9 @@ from autopilot.log.reader import NotMcapError, Run, load_run
 from autopilot.vocabulary import params as vocab
 from autopilot.vocabulary.topics import TOPIC_TICK, TOPICS
 
+__all__ = ["COMPARED_FIELDS", "INPUT_FIELDS", "Difference", "Mismatch", "Replay", "ReplayError", "UsageError",
+           "build_parser", "load", "main", "parse_overrides", "replay", "same_bits"]
+
 PROG = "rov-autopilot replay"
 
 #: Tick fields fed to the controller (plus ``tick`` and ``params_version`` for sequencing).
@@ -358,8 +361,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
         if args.closed_loop:
-            raise UsageError("--closed-loop re-simulates the run: it is run by `rov-autopilot replay "
-                             "--closed-loop` (sim.whatif), not by autopilot.replay")
+            raise UsageError("--closed-loop re-simulates the run, which is sim.whatif.main's job: "
+                             "rov-autopilot (autopilot/cli.py) hands it there")
         if args.out is not None:
             raise UsageError("--out only applies to --closed-loop")
         return _run(args)
@@ -409,7 +412,3 @@ def _against(whatif: Replay, base: Replay) -> Replay:
 
 if __name__ == "__main__":
     sys.exit(main())
-
-
-__all__ = ["COMPARED_FIELDS", "INPUT_FIELDS", "Difference", "Mismatch", "Replay", "ReplayError", "UsageError",
-           "build_parser", "load", "main", "parse_overrides", "replay", "same_bits"]
