@@ -8,11 +8,13 @@ model on a timer (``redraw_hz``), so the cost of drawing does not grow with the 
 
 from __future__ import annotations
 
-from typing import ClassVar
+from collections.abc import Callable
+from typing import Any, ClassVar
 
 from textual.app import App
 from textual.binding import Binding, BindingType
 from textual.message import Message
+from textual.screen import Screen
 from textual.signal import Signal
 
 from rovgcs import messages as m
@@ -35,7 +37,7 @@ class GcsApp(App[int]):
 
     TITLE = "rovgcs"
     CSS = APP_CSS
-    MODES: ClassVar[dict[str, type]] = {
+    MODES: ClassVar[dict[str, str | Callable[[], Screen[Any]]]] = {
         "dashboard": DashboardScreen,
         "mission": MissionScreen,
         "parameters": ParametersScreen,
@@ -89,9 +91,9 @@ class GcsApp(App[int]):
 
     def announce(self, text: str, severity: int = SEVERITY_INFO) -> None:
         """Put a line of the GCS's own into the message log (and tell the screens)."""
-        self._log(m.VehicleText(self.model.state.time, severity, text, local=True))
+        self._record(m.VehicleText(self.model.state.time, severity, text, local=True))
 
-    def _log(self, message: m.VehicleText) -> None:
+    def _record(self, message: m.VehicleText) -> None:
         self.model.log.append(LogLine(message.time, message.severity, message.text, message.local))
         self.events.publish(message)
 
@@ -121,7 +123,7 @@ class GcsApp(App[int]):
         self.events.publish(message)
 
     def on_vehicle_text(self, message: m.VehicleText) -> None:
-        self._log(message)
+        self._record(message)
 
     def on_inspector_snapshot(self, message: m.InspectorSnapshot) -> None:
         self.model.inspector = message.rows

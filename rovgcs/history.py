@@ -58,7 +58,7 @@ class History:
 
     def extend(self, samples: Iterable[Sample]) -> None:
         """Append samples; a sample older than the last one (vehicle reboot, replay seek) starts afresh."""
-        rows = []
+        rows: list[tuple[float, ...]] = []
         last = self.last_time
         for s in samples:
             if last is not None and s.t < last:

@@ -52,8 +52,8 @@ def plan_items(document: dict[str, Any], source: str) -> list[MissionItem]:
         params = [0.0 if p is None else float(p) for p in raw.get("params", [])]
         if len(params) != 7:
             raise MissionFileError(f"{source}: mission item {n} has {len(params)} params, expected 7")
-        items.append(MissionItem(len(items), int(raw["frame"]), int(raw["command"]), *params[:4],
-                                 x=params[4], y=params[5], z=params[6],
+        p1, p2, p3, p4, x, y, z = params
+        items.append(MissionItem(len(items), int(raw["frame"]), int(raw["command"]), p1, p2, p3, p4, x, y, z,
                                  autocontinue=int(bool(raw.get("autoContinue", True)))))
     return items
 

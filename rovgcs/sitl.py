@@ -26,7 +26,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 PR_SET_PDEATHSIG = 1
@@ -112,7 +112,7 @@ class Terminated(Exception):
 
 
 @contextlib.contextmanager
-def exit_on_termination() -> object:
+def exit_on_termination() -> Iterator[None]:
     """Turn SIGTERM and SIGHUP into :class:`Terminated` so that ``finally`` blocks run."""
 
     def handler(signum: int, frame: object) -> None:

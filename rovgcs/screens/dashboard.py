@@ -112,7 +112,7 @@ class DashboardScreen(Screen[None]):
         Binding("t", "goto", "Go to t"),
     ]
 
-    app: GcsApp  # type: ignore[assignment]
+    app: GcsApp
 
     def compose(self) -> ComposeResult:
         yield LinkBar(id="linkbar")

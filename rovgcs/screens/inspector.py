@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 class InspectorScreen(Screen[None]):
     """Left: message types with count and rate; right: the fields of the highlighted one."""
 
-    app: GcsApp  # type: ignore[assignment]
+    app: GcsApp
 
     def compose(self) -> ComposeResult:
         yield LinkBar(id="linkbar")

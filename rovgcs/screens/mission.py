@@ -61,7 +61,7 @@ class MissionScreen(Screen[None]):
         Binding("d", "download", "Download"),
     ]
 
-    app: GcsApp  # type: ignore[assignment]
+    app: GcsApp
 
     def compose(self) -> ComposeResult:
         yield LinkBar(id="linkbar")
@@ -118,8 +118,8 @@ class MissionScreen(Screen[None]):
                            f"{max(w.depth for w in wps):.2f} m (limit {self.limits().depth_max:g} m)")
         plot = self.query_one("#preview", TimePlot)
         if wps and problem is None:
-            t, r = profile(wps)
-            plot.show([Series("r(t)", t, r, "orange1")])
+            times, depths = profile(wps)
+            plot.show([Series("r(t)", times, depths, "orange1")])
         else:
             plot.show([])
 

@@ -47,7 +47,7 @@ class ParametersScreen(Screen[None]):
         Binding("escape", "table", "Table", show=False),
     ]
 
-    app: GcsApp  # type: ignore[assignment]
+    app: GcsApp
 
     def __init__(self) -> None:
         super().__init__()

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from textual.message import Message
 
 from rovgcs import messages as m
 from rovgcs.widgets.readout import Readout
+
+if TYPE_CHECKING:
+    from rovgcs.app import GcsApp
 
 
 def playback_line(p: m.PlaybackChanged, description: str) -> str:
@@ -16,13 +21,15 @@ def playback_line(p: m.PlaybackChanged, description: str) -> str:
 class LinkBar(Readout):
     """Heartbeat age, loss and rate of the link (red when lost), or the replay's position."""
 
+    app: GcsApp
+
     def on_mount(self) -> None:
         app = self.app
         self._render_link()
-        app.events.subscribe(self, self._on_event)  # type: ignore[attr-defined]
+        app.events.subscribe(self, self._on_event)
 
     def _render_link(self) -> None:
-        health = self.app.model.link  # type: ignore[attr-defined]
+        health = self.app.model.link
         self.show(health.summary())
         self.set_class(health.heartbeat_age is not None and not health.connected, "lost")
         self.set_class(health.connected, "ok")
@@ -31,6 +38,6 @@ class LinkBar(Readout):
         if isinstance(message, m.LinkChanged):
             self._render_link()
         elif isinstance(message, m.PlaybackChanged):
-            self.show(playback_line(message, self.app.source.description))  # type: ignore[attr-defined]
+            self.show(playback_line(message, self.app.source.description))
             self.set_class(False, "lost")
             self.set_class(True, "ok")

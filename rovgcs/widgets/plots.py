@@ -13,6 +13,7 @@ compositor parsing and wrapping a rich text of several thousand cells at every r
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -204,11 +205,6 @@ class TimePlot(Widget):
         return "\n".join(self.render_line(y).text for y in range(self.size.height))
 
 
-_STYLES: dict[str, Style] = {}
-
-
+@functools.cache
 def _style(color: str) -> Style:
-    style = _STYLES.get(color)
-    if style is None:
-        style = _STYLES[color] = Style(color=color)
-    return style
+    return Style(color=color)

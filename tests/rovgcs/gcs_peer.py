@@ -8,6 +8,7 @@ end-to-end test against the real process replaces it once that process lands.
 
 from __future__ import annotations
 
+import queue
 import socket
 import threading
 import time
@@ -63,6 +64,7 @@ class PeerVehicle:
         self.received: list[Message] = []
         self.sent = 0
         self.silent = threading.Event()  # set: send nothing (a lost link)
+        self.outbox: queue.Queue[Message] = queue.Queue()  # sent by the peer's own thread (one encoder)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="peer vehicle", daemon=True)
 
@@ -74,6 +76,11 @@ class PeerVehicle:
         self._stop.set()
         self._thread.join(2.0)
         self.sock.close()
+
+    def say(self, text: str, severity: Severity = Severity.INFO) -> None:
+        """Queue a STATUSTEXT (from any thread)."""
+        for msg in self.texts.make(text, severity):
+            self.outbox.put(msg)
 
     def commands(self, msg_type: str) -> list[Message]:
         return [m for m in list(self.received) if m.get_type() == msg_type]
@@ -163,6 +170,8 @@ class PeerVehicle:
                 elif msg_id == mav.MAVLINK_MSG_ID_COMMAND_LONG:
                     self.send(self._command(msg, now))
             self.send(self.params.poll(now) + self.mission.poll(now))
+            while not self.outbox.empty():
+                self.send([self.outbox.get_nowait()])
             if now >= next_hb:
                 next_hb = now + 1.0 / self.heartbeat_hz
                 self.send([self._heartbeat(), self.mission.current_message(), self._sys_status()])

@@ -107,7 +107,7 @@ def test_failsafe_sensor_fault_and_statustext_are_shown() -> None:
                 vehicle = app.screen.query_one("#vehicle")
                 await wait_for(pilot, lambda: "STANDBY" in text_of(vehicle))
                 peer.failsafe, peer.sensor_ok = True, False
-                peer.send(peer.texts.make("Failsafe: no valid depth for 0.5 s, surfacing", Severity.CRITICAL))
+                peer.say("Failsafe: no valid depth for 0.5 s, surfacing", Severity.CRITICAL)
                 await wait_for(pilot, lambda: "FAILSAFE (CRITICAL)" in text_of(vehicle), what="the failsafe")
                 assert "DEPTH SENSOR FAULT" in text_of(vehicle)
                 log = app.screen.query_one("#log", RichLog)
