@@ -43,6 +43,9 @@ REPORT_PERIOD = 10.0
 #: Interpreter switch interval while the loop runs: a background thread (log writer, margin check)
 #: holds the interpreter at most this long when a tick is due (Python's default is 5 ms).
 SWITCH_INTERVAL = 0.0005
+#: Switch interval from a tick's wake-up to the end of its work (real time): longer than spin + work,
+#: so that no background thread takes the interpreter from the loop at its deadline.
+HOLD_INTERVAL = 0.005
 
 
 @dataclass
@@ -65,7 +68,9 @@ class Runner:
         self.endpoints = endpoints
         self.speedup = speedup
         self.period = vehicle.dt / speedup
-        self.pacer = Pacer(self.period, HybridWait(spin=min(spin, self.period)))
+        # Real time: hold the interpreter from wake-up to the end of the tick (HybridWait.hold).
+        hold = HOLD_INTERVAL if speedup == 1.0 else None
+        self.pacer = Pacer(self.period, HybridWait(spin=min(spin, self.period), hold=hold, short=SWITCH_INTERVAL))
         self.io_period = self.period if self.period >= IO_PERIOD else IO_PERIOD
         self._close = close
         self.on_tick = on_tick

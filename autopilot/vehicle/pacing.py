@@ -18,6 +18,7 @@ import ctypes
 import ctypes.util
 import math
 import os
+import sys
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -64,15 +65,25 @@ def normal_priority() -> None:
 
 
 class HybridWait:
-    """Sleep to ``spin`` seconds before the deadline, then spin until it."""
+    """Sleep to ``spin`` seconds before the deadline, then spin until it.
+
+    With ``hold`` set, the interpreter's switch interval is raised to ``hold`` seconds from the
+    wake-up until :meth:`release` (called when the tick's work is done): another Python thread
+    (the log writer) that wants the interpreter during the spin and the tick then waits, instead of
+    taking it at the deadline; while the loop sleeps, the short interval (``short``) lets the loop
+    get it back quickly on waking.
+    """
 
     def __init__(self, spin: float = DEFAULT_SPIN, clock: Clock = time.perf_counter,
-                 sleep: Callable[[float], None] = time.sleep) -> None:
+                 sleep: Callable[[float], None] = time.sleep, hold: float | None = None,
+                 short: float = 0.0005) -> None:
         if not spin >= 0.0:
             raise ValueError(f"spin must be ≥ 0, got {spin!r}")
         self.spin = spin
         self._clock = clock
         self._sleep = sleep
+        self.hold = hold
+        self.short = short
 
     def until(self, deadline: float) -> float:
         """Return when ``clock() >= deadline``; the return value is that clock reading."""
@@ -82,9 +93,16 @@ class HybridWait:
         if remaining > self.spin:
             self._sleep(remaining - self.spin)
             now = clock()
+        if self.hold is not None:
+            sys.setswitchinterval(self.hold)
         while now < deadline:
             now = clock()
         return now
+
+    def release(self) -> None:
+        """The tick's work is done: back to the short switch interval for the sleep."""
+        if self.hold is not None:
+            sys.setswitchinterval(self.short)
 
 
 @dataclass
@@ -202,4 +220,5 @@ class Pacer:
         if end > self._deadline + self.period:
             st.overruns += 1
         self._k += 1
+        self._wait.release()
         return work
