@@ -2,7 +2,8 @@
 
     rov-autopilot [--sitl] [--link CONN]... [options]   run the vehicle (autopilot.vehicle.cli)
     rov-autopilot margins [...]                          stability margins, Tables I–V (autopilot.stability.cli)
-    rov-autopilot replay LOG.mcap [...]                  re-run the controller on a log (autopilot.replay)
+    rov-autopilot replay LOG.mcap [--set N=V]...          re-run the controller on a log (autopilot.replay)
+    rov-autopilot replay LOG.mcap --closed-loop --set ... re-simulate a SITL run with changes (sim.whatif)
 
 This is the composition root: the only place that plugs the simulator's plant in behind the
 autopilot's hardware interface (``--sitl``).
@@ -21,6 +22,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return margins_main(args[1:])
     if args and args[0] == "replay":
+        if "--closed-loop" in args[1:]:
+            from sim.whatif import main as whatif_main  # re-simulates the run: only the root imports sim
+
+            return whatif_main(args[1:])
         from autopilot.replay import main as replay_main
 
         return replay_main(args[1:])
