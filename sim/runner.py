@@ -132,7 +132,7 @@ def run(scenario: Scenario, controller: str | None = None, *, params: Mapping[st
             keep((r, rd, plant.z, y, plant.f1, plant.f2, out.volts1, out.volts2, out.theta_hat, out.sigma_hat,
                   out.u_a, out.u_m, out.u_pid))
         if logger is not None:
-            ev_i = _log_tick(logger, k, t, h, inp, out, world, t0_ns, events, ev_i, p)
+            ev_i = _log_tick(logger, k, t, h, inp, out, world, t0_ns, events, ev_i)
         wstep((out.volts1, out.volts2), h)
         if realtime is not None:
             lag = (t + h) / realtime - (time.perf_counter() - wall0)
@@ -172,7 +172,7 @@ def _finite(x: float) -> float | None:
 
 
 def _log_tick(logger: Any, k: int, t: float, h: float, inp: ControlInputs, out: Any, world: World,
-              t0_ns: int, events: list[tuple[float, str]], ev_i: int, p: Mapping[str, float]) -> int:
+              t0_ns: int, events: list[tuple[float, str]], ev_i: int) -> int:
     from autopilot.log.payloads import log_record
     from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_TICK, TOPIC_TRUTH
 
