@@ -15,8 +15,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from conftest import VehicleProcess
 from pymavlink import mavutil
+from vehicle_process import VehicleProcess
 
 from autopilot.log import load_run
 from autopilot.vocabulary.mission import encode, paper_trajectory

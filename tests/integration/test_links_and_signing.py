@@ -9,8 +9,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from conftest import Gcs, VehicleProcess, free_tcp_port
 from pymavlink import mavutil
+from vehicle_process import Gcs, VehicleProcess, free_tcp_port
 
 from autopilot.mavlink.signing import key_from_passphrase
 

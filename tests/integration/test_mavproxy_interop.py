@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from conftest import VehicleProcess
+from vehicle_process import VehicleProcess
 
 from autopilot.vocabulary.mission import encode, paper_trajectory, to_wpl
 from autopilot.vocabulary.params import PARAMS
