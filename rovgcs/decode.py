@@ -187,8 +187,13 @@ class MessageStats:
         self._rates: dict[str, float] = {}
         self._snapshot_time: float | None = None
 
+    #: Messages that carry a name of their own: one inspector row per name ("NAMED_VALUE_FLOAT THETA_HAT").
+    NAMED = frozenset({mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT, mavlink.MAVLINK_MSG_ID_NAMED_VALUE_INT})
+
     def add(self, msg: Any) -> None:
         name = msg.get_type()
+        if msg.get_msgId() in self.NAMED:
+            name = f"{name} {_text(msg.name)}"
         self._count[name] = self._count.get(name, 0) + 1
         self._last[name] = msg
 

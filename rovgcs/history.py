@@ -93,7 +93,8 @@ class History:
 
 
 def decimate(t: np.ndarray, y: np.ndarray, buckets: int) -> tuple[np.ndarray, np.ndarray]:
-    """At most 2·``buckets`` points of (t, y): the min and max of each bucket, in time order.
+    """At most 2·``buckets`` + 2 points of (t, y): the min and max of each bucket, in time order,
+    and always the first and last points (so the time span is kept).
 
     NaN values (not yet received) are dropped first.
     """
@@ -112,4 +113,10 @@ def decimate(t: np.ndarray, y: np.ndarray, buckets: int) -> tuple[np.ndarray, np
         for k in sorted({i, j}):
             out_t.append(float(t[a + k]))
             out_y.append(float(seg[k]))
+    if out_t[0] != t[0]:
+        out_t.insert(0, float(t[0]))
+        out_y.insert(0, float(y[0]))
+    if out_t[-1] != t[-1]:
+        out_t.append(float(t[-1]))
+        out_y.append(float(y[-1]))
     return np.asarray(out_t), np.asarray(out_y)

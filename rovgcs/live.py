@@ -40,7 +40,7 @@ DEFAULT_CONNECTION = "udpin:127.0.0.1:14550"
 
 #: Period of each duty of the worker, seconds.
 SELECT_TIMEOUT = 0.01
-BATCH_PERIOD = 0.05  # telemetry to the UI at 20 Hz (it redraws at its own rate)
+BATCH_PERIOD = 0.05  # telemetry to the UI at 20 Hz: new data for every redraw (10 Hz by default)
 HEALTH_PERIOD = 0.5
 HEARTBEAT_PERIOD = 1.0
 

@@ -114,6 +114,8 @@ class ReplayData:
         times: dict[str, list[float]] = {}
         for t_ns, rec in zip(out.log_time_ns.tolist(), out.records, strict=True):
             name = str(rec.get("msg_type", "?"))
+            if name in ("NAMED_VALUE_FLOAT", "NAMED_VALUE_INT"):  # one row per name, as live
+                name = f"{name} {(rec.get('fields') or {}).get('name', '')}".rstrip()
             times.setdefault(name, []).append((t_ns - self._start) / 1e9)
             self._msg_records.setdefault(name, []).append(rec.get("fields") or {})
         self._msg_times = {k: np.asarray(v) for k, v in times.items()}

@@ -108,7 +108,7 @@ class ParametersScreen(Screen[None]):
             return
         spec = PARAMS[name]
         for (key, _), value in zip(COLUMNS, self._row(spec), strict=True):
-            table.update_cell(name, key, value)
+            table.update_cell(name, key, value, update_width=True)
 
     def _show_progress(self) -> None:
         model = self.app.model

@@ -33,9 +33,9 @@ def test_inspector_lists_types_rates_and_last_values() -> None:
                 await wait_for(pilot, lambda: "LOCAL_POSITION_NED" in table(app, "#messages"), what="the messages")
                 await pilot.pause(1.2)  # two snapshots: rates need an interval
                 rows = table(app, "#messages")
-                assert {"HEARTBEAT", "ATTITUDE", "NAMED_VALUE_FLOAT", "SERVO_OUTPUT_RAW"} <= set(rows)
+                assert {"HEARTBEAT", "ATTITUDE", "NAMED_VALUE_FLOAT THETA_HAT", "SERVO_OUTPUT_RAW"} <= set(rows)
                 assert 14.0 <= float(rows["LOCAL_POSITION_NED"][2]) <= 26.0
-                assert 80.0 <= float(rows["NAMED_VALUE_FLOAT"][2]) <= 160.0  # six names per tick
+                assert 14.0 <= float(rows["NAMED_VALUE_FLOAT SIGMA_HAT"][2]) <= 26.0  # one row per name
                 messages = app.screen.query_one("#messages", DataTable)
                 messages.move_cursor(row=messages.get_row_index("LOCAL_POSITION_NED"))
                 await pilot.pause(0.1)

@@ -117,4 +117,10 @@ def test_failsafe_sensor_fault_and_statustext_are_shown() -> None:
                 await wait_for(pilot, lambda: "FAILSAFE" not in text_of(vehicle), what="the recovery")
                 assert any(line.text == "failsafe cleared" for line in app.model.log)
 
+                for i in range(4):  # a burst: every line shown once, in order
+                    peer.say(f"burst line {i}")
+                await wait_for(pilot, lambda: sum("burst line" in line.text for line in log.lines) >= 4)
+                shown = [line.text.split("veh ")[-1] for line in log.lines if "burst line" in line.text]
+                assert shown == [f"burst line {i}" for i in range(4)]
+
     asyncio.run(run())
