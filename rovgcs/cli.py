@@ -52,6 +52,7 @@ def _replay(argv: Sequence[str]) -> int:
     args = _replay_parser().parse_args(argv)
     from autopilot.log import load_run
 
+    print(f"rovgcs replay: reading {args.log} …", file=sys.stderr, flush=True)
     try:
         data = ReplayData(load_run(args.log))
     except (OSError, ValueError) as exc:

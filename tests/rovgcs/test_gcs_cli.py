@@ -138,3 +138,13 @@ def test_replay_of_a_file_that_is_not_a_log(tmp_path: Path, capsys: pytest.Captu
     assert main(["replay", str(bogus)]) == 2
     assert "not an MCAP file" in capsys.readouterr().err
     assert main(["replay", str(tmp_path / "missing.mcap")]) == 2
+
+
+def test_a_vehicle_that_cannot_start_is_reported_on_screen(tmp_path: Path) -> None:
+    term = Terminal(["--sitl", "--sitl-arg=--rate=5000"], tmp_path)  # outside 10-500 Hz: the vehicle refuses
+    try:
+        assert term.read_until(b"vehicle exited", 30.0), "the dead child was not announced"
+        os.write(term.master, b"\x11")
+        assert term.wait(15.0) == 0
+    finally:
+        term.close()
