@@ -166,6 +166,7 @@ class Vehicle:
         self.snapshot = telemetry.Snapshot(vmax=p["THR_VMAX"], force_max=force_max(p))
         self.truth: Callable[[], dict[str, Any] | None] = lambda: None
         self.rec.log(TOPIC_PARAMS, params_record(self.params.values, 0, None, param_source))
+        self.rec.log(TOPIC_MISSION, mission_record((), (), "none: no mission at start"))
         self.rec.event(f"vehicle up: sysid {sysid}, loop {self.rate_hz:g} Hz, params from {param_source}")
 
     # --- parameters ---------------------------------------------------------------------------
