@@ -28,7 +28,7 @@ def _live_parser() -> argparse.ArgumentParser:
     group.add_argument("--sitl", action="store_true",
                        help="start rov-autopilot --sitl as a child process on a free port and connect to it")
     p.add_argument("--sitl-arg", action="append", default=[], metavar="ARG",
-                   help="extra argument for rov-autopilot --sitl (repeatable), e.g. --sitl-arg=--speed=5")
+                   help="extra argument for rov-autopilot --sitl (repeatable), e.g. --sitl-arg=--speedup=5")
     p.add_argument("--baud", type=int, default=115200, help="serial baud rate (serial devices only)")
     p.add_argument("--link-timeout", type=float, default=3.0, metavar="S",
                    help="heartbeat age after which the link is announced lost (default 3 s)")
