@@ -107,18 +107,24 @@ def state_feedback_block(s: LoopStructure) -> ct.StateSpace:
 
 def pid_block(s: LoopStructure) -> ct.StateSpace:
     """u_PID = −Kp e − Ki ∫e − Kd F(s) ė with e = η₁ (r = 0) and ė the plant's rate (eq. 4's sign)."""
-    # States: ∫e, and the derivative filter's output when there is a filter.
+    # States: ∫e (only when Ki ≠ 0: an unobservable integrator would be a fake pole at s = 0), and the
+    # derivative filter's output when there is a filter.
+    rows_a, rows_b, cols_c = [], [], []
+    if s.ki != 0.0:
+        rows_a.append(0.0)
+        rows_b.append([1.0, 0.0])
+        cols_c.append(-s.ki)
     if s.d_filter_wc is None:
-        a = np.zeros((1, 1))
-        b = np.array([[1.0, 0.0]])
-        c = np.array([[-s.ki]])
         d = np.array([[-s.kp, -s.kd]])
     else:
         w = float(s.d_filter_wc)
-        a = np.diag([0.0, -w])
-        b = np.array([[1.0, 0.0], [0.0, w]])
-        c = np.array([[-s.ki, -s.kd]])
+        rows_a.append(-w)
+        rows_b.append([0.0, w])
+        cols_c.append(-s.kd)
         d = np.array([[-s.kp, 0.0]])
+    a = np.diag(rows_a) if rows_a else np.zeros((0, 0))
+    b = np.array(rows_b) if rows_b else np.zeros((0, 2))
+    c = np.array([cols_c]) if cols_c else np.zeros((1, 0))
     return ct.ss(a, b, c, d, inputs=["eta[0]", "rate"], outputs=["u_pid"], name="pid")
 
 

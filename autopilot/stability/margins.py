@@ -61,9 +61,12 @@ def closed_loop_stable(loop: ct.StateSpace) -> bool:
     poles = np.linalg.eigvals(a - (b @ c) / one_plus_d)
     if not np.all(np.isfinite(poles)):
         return False
+    # A pole on the boundary (an integrator) is not asymptotically stable, and rounding in the model's
+    # coefficients (e.g. A = A_m + b k_mᵀ) can move it by ~1e-17 to either side: decide with a margin.
+    tol = 1e-9
     if loop.isdtime(strict=True):
-        return bool(np.max(np.abs(poles)) < 1.0)
-    return bool(np.max(poles.real) < 0.0)
+        return bool(np.max(np.abs(poles)) < 1.0 - tol)
+    return bool(np.max(poles.real) < -tol * max(1.0, float(np.max(np.abs(poles)))))
 
 
 class _Response:

@@ -32,7 +32,10 @@ def controller_states(params: Mapping[str, float]) -> list[str]:
     if kind != ControllerType.PID:
         names += ["z_hat", "w_hat", "sigma_hat", "u_a", "v_prev"]
     if kind != ControllerType.L1:
-        names += ["d_filt", "integral"]
+        names += ["d_filt"]
+        if params["PID_KI"] > 0.0:
+            # With Ki = 0 the integrator cannot reach the loop; keeping it would add a fake pole at z = 1.
+            names += ["integral"]
     return names
 
 
@@ -95,9 +98,11 @@ def sampled_controller(params: Mapping[str, float]) -> ct.StateSpace:
         a_d = Pid(params["PID_KP"], params["PID_KI"], params["PID_KD"], params["PID_IMAX"],
                   params["PID_D_FC"], h).a_d
         d = a_d * prev["d_filt"] + (1.0 - a_d) * w
-        u_pid = -params["PID_KP"] * z - params["PID_KI"] * prev["integral"] - params["PID_KD"] * d
+        u_pid = -params["PID_KP"] * z - params["PID_KD"] * d
         new["d_filt"] = d
-        new["integral"] = prev["integral"] + h * z
+        if "integral" in prev:
+            u_pid = u_pid - params["PID_KI"] * prev["integral"]
+            new["integral"] = prev["integral"] + h * z
         tau = tau + u_pid
 
     if kind != ControllerType.PID:

@@ -92,3 +92,10 @@ def test_docs_table_of_the_default_preset_is_current():
             decimals = len(cell.split()[0].rstrip("°").partition(".")[2])
             assert round(value, decimals) == shown, f"docs/stability.md {label}: {cell} but computed {value:.4f}"
         assert cells[5] == ("stable" if got.stable else "unstable")
+
+
+def test_switching_the_integral_off_is_not_reported_as_unstable():
+    # Ki = 0 leaves the integrator out of the loop; it must not count as a pole on the boundary.
+    m = margins_for_params({"PID_KI": 0.0})
+    assert m.continuous.stable and m.discrete.stable
+    assert m.discrete.pm_deg == pytest.approx(margins_for_params({}).discrete.pm_deg, abs=1.0)
