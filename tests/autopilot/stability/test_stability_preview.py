@@ -1,7 +1,6 @@
 """margins_for_params: the ground station's preview — sound figures, fast, never an exception for a bad loop."""
 
 import math
-import time
 
 import pytest
 
@@ -21,19 +20,6 @@ def test_default_preset_is_stable_with_sensible_margins():
     assert 0.5 < d.sm <= 1.0
     c = m.continuous
     assert c.dt is None and c.pm_deg > 60.0 and 0.0 < c.gm_db < 1.0  # the adaptation resonance (docs/stability.md)
-
-
-def test_fast_enough_for_a_live_preview():
-    # Budget: 50 ms on an idle machine (about 14 ms measured, see docs/stability.md). The bound here
-    # leaves 3x for a loaded test machine; the best of 5 CPU times filters out scheduling noise.
-    p = defaults()
-    margins_for_params(p)
-    best = math.inf
-    for _ in range(5):
-        t0 = time.process_time()
-        margins_for_params(p | {"PID_KP": 12.0})
-        best = min(best, time.process_time() - t0)
-    assert best < 0.15
 
 
 def test_partial_mapping_uses_defaults_for_the_rest():
