@@ -25,15 +25,15 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from autopilot.mavlink.statustext import StatusTextJoiner
-from autopilot.vehicle.telemetry import NAMED_VALUES, PWM_STOP, PWM_SWING
 from autopilot.vocabulary.modes import MAV_MODE_FLAG_SAFETY_ARMED
+from autopilot.vocabulary.telemetry import NAMED_VALUES, PWM_STOP, PWM_SWING
 from rovgcs.state import InspectorRow, Sample, VehicleState
 
 #: SERVO_OUTPUT_RAW channels of the vertical thrusters (1-based), in the order of THR_T1, THR_T2.
 THRUSTER_CHANNELS = (1, 2)
 
 #: The vehicle's NAMED_VALUE_FLOAT names (its telemetry module) → VehicleState fields, in order.
-_NAMED_FIELDS = dict(zip(NAMED_VALUES, ("theta_hat", "sigma_hat", "u_a", "u_m", "u_pid", "force"), strict=True))
+_NAMED_FIELDS = dict(NAMED_VALUES)
 
 MAV_TYPE_GCS = mavlink.MAV_TYPE_GCS
 

@@ -41,7 +41,8 @@ class StabilityPreview:
         m = self.margins
         if m is None:
             return False
-        return m.discrete.stable and not (m.discrete.pm_deg < self.floor_deg)
+        # NaN (margin not computable) fails; ∞ (|L| never reaches 1) passes.
+        return m.discrete.stable and m.discrete.pm_deg >= self.floor_deg
 
     @property
     def verdict(self) -> str:
@@ -50,6 +51,8 @@ class StabilityPreview:
             return f"no stability analysis ({self.error})"
         if not m.discrete.stable:
             return "the sampled loop is UNSTABLE"
+        if math.isnan(m.discrete.pm_deg):
+            return "the phase margin could not be computed"
         if m.discrete.pm_deg < self.floor_deg:
             return f"phase margin {m.discrete.pm_deg:.1f}° is below the floor of {self.floor_deg:g}°"
         return "margins above the floor"

@@ -26,18 +26,16 @@ from autopilot.vocabulary.modes import (
     MAV_TYPE_SUBMARINE,
     Mode,
 )
+from autopilot.vocabulary.telemetry import NAMED_VALUES as NAMED_VALUE_FIELDS
+from autopilot.vocabulary.telemetry import PWM_STOP, PWM_SWING
 
-#: Names of the NAMED_VALUE_FLOAT telemetry (the GCS developer relies on them).
-NAMED_VALUES = ("THETA_HAT", "SIGMA_HAT", "U_A", "U_M", "U_PID", "FORCE")
+NAMED_VALUES = tuple(name for name, _ in NAMED_VALUE_FIELDS)
 
 #: ArduSub also sets STABILIZE and MANUAL_INPUT in base_mode; ground stations show them as-is.
 _BASE_FLAGS = (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mav.MAV_MODE_FLAG_STABILIZE_ENABLED
                | mav.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED)
 _DEPTH_SENSOR = mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
 _SENSORS = (_DEPTH_SENSOR | mav.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
-#: PWM of a stopped thruster, and the swing at full voltage.
-PWM_STOP = 1500
-PWM_SWING = 400
 _IGNORE_ALL_BUT_Z = (mav.POSITION_TARGET_TYPEMASK_X_IGNORE | mav.POSITION_TARGET_TYPEMASK_Y_IGNORE
                      | mav.POSITION_TARGET_TYPEMASK_VX_IGNORE | mav.POSITION_TARGET_TYPEMASK_VY_IGNORE
                      | mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
