@@ -4,6 +4,8 @@
     rov-sim run SCENARIO --controller pid|l1|extended --out DIR [--json] [--no-log]
     rov-sim compare SCENARIO [--out DIR] [--json]
     rov-sim batch SCENARIO --runs N --vary mass=0.3,damping=0.3,buoyancy=0.3 --seed S --out DIR
+    rov-sim report LOG.mcap [--out DIR]     metrics and figures from any log (sim.logtools)
+    rov-sim export LOG.mcap --csv DIR       the log's signals as CSV, one file per topic
 
 SCENARIO is a shipped scenario's name (``rov-sim scenarios``) or a path to a TOML file. Errors are
 reported as one line on stderr with a non-zero exit status (2 for bad usage or input, 1 otherwise).
@@ -47,6 +49,9 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sub.add_parser("scenarios", help="list the shipped scenarios")
+    # Listed for --help; main() hands these to sim.logtools before parsing.
+    sub.add_parser("report", help="metrics and Fig. 7/8-style figures from any log: report LOG.mcap [--out DIR]")
+    sub.add_parser("export", help="a log's signals as CSV, one file per topic: export LOG.mcap --csv DIR")
 
     def common(sp: argparse.ArgumentParser) -> None:
         sp.add_argument("scenario", help="shipped scenario name or path to a .toml file")
@@ -88,6 +93,11 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("report", "export"):
+        from sim import logtools
+
+        return (logtools.report_main if argv[0] == "report" else logtools.export_main)(argv[1:])
     try:
         args = _parser().parse_args(argv)
         return {"scenarios": _cmd_scenarios, "run": _cmd_run, "compare": _cmd_compare,
@@ -191,17 +201,16 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
-def _open_logger(out: Path, sc: scenario_mod.Scenario, controller: str) -> Any:
-    try:
-        from autopilot.log import RunLogger
-    except ImportError:  # the recorder is optional for the simulator
-        return None
+def _open_logger(out: Path, sc: scenario_mod.Scenario, controller: str, seed: int) -> Any:
+    from autopilot.log import RunLogger
+
     path = out / "run.mcap"
     if path.exists():
         path.unlink()
     return RunLogger(path=path, threaded=False, scenario=sc.name,
                      plant_params={**asdict(sc.vehicle), **{f"sensor_{k}": v for k, v in asdict(sc.sensor).items()}},
-                     metadata={"controller": controller, "scenario_file": sc.source, "seed": sc.seed})
+                     metadata={"controller": controller, "scenario_file": sc.source, "seed": seed,
+                               "scenario_toml": Path(sc.source).read_text(encoding="utf-8")})
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -213,7 +222,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.realtime is not None and not args.realtime > 0.0:
         raise CliError("--realtime: FACTOR must be > 0")
     out = _out_dir(args, sc, controller)
-    logger = None if args.no_log else _open_logger(out, sc, controller)
+    seed = args.seed if args.seed is not None else sc.seed
+    logger = None if args.no_log else _open_logger(out, sc, controller, seed)
     try:
         res = runner.run(sc, controller, params=params, logger=logger, realtime=args.realtime, seed=args.seed)
     finally:

@@ -22,10 +22,14 @@ import numpy as np
 
 from autopilot.core.controller import ControlInputs, DepthController
 from autopilot.core.trajectory import Trajectory
+from autopilot.log.payloads import log_record
 from autopilot.vocabulary.modes import Mode
+from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_TICK, TOPIC_TRUTH
 from sim import metrics as metrics_mod
 from sim.scenario import Scenario
 from sim.world import World
+
+_AUTO = int(Mode.AUTO)  # the mode a scenario run is flown in, as logged
 
 #: Fields of :class:`Trace`, in order.
 TRACE_FIELDS = ("t", "ref", "ref_rate", "depth", "depth_meas", "thrust1", "thrust2", "volts1", "volts2",
@@ -173,15 +177,12 @@ def _finite(x: float) -> float | None:
 
 def _log_tick(logger: Any, k: int, t: float, h: float, inp: ControlInputs, out: Any, world: World,
               t0_ns: int, events: list[tuple[float, str]], ev_i: int) -> int:
-    from autopilot.log.payloads import log_record
-    from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_TICK, TOPIC_TRUTH
-
     ns = t0_ns + round(t * 1e9)
     plant = world.plant
     logger.log(TOPIC_TICK, {
         "tick": k, "t_sim": t, "dt": h, "depth_meas": _finite(inp.depth), "ref": inp.ref,
         "ref_rate": inp.ref_rate, "roll": inp.roll, "pitch": inp.pitch, "active": inp.active,
-        "mode": int(Mode.AUTO), "armed": True, "params_version": 1,
+        "mode": _AUTO, "armed": True, "params_version": 1,
         "z_obs": out.z_obs, "w_obs": out.w_obs, "z_hat": out.z_hat, "w_hat": out.w_hat,
         "theta_hat": out.theta_hat, "sigma_hat": out.sigma_hat, "u_a": out.u_a, "u_m": out.u_m,
         "u_pid": out.u_pid, "force_cmd": out.force_cmd, "force": out.force, "volts1": out.volts1,
@@ -193,7 +194,7 @@ def _log_tick(logger: Any, k: int, t: float, h: float, inp: ControlInputs, out: 
         "current": plant.current,
     }, ns)
     while ev_i < len(events) and events[ev_i][0] <= t:
-        logger.log(TOPIC_LOG, log_record(f"sim: {events[ev_i][1]} at t = {events[ev_i][0]:g} s",
+        logger.log(TOPIC_LOG, log_record(f"sim: {events[ev_i][1]} at t = {events[ev_i][0]!r} s",
                                          name="sim", time_ns=ns), ns)
         ev_i += 1
     return ev_i
