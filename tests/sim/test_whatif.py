@@ -117,8 +117,9 @@ def test_bad_input_exits_2_with_one_line(sim_log: Path, tmp_path: Path, capsys: 
         ([str(sim_log), "--set", "NOPE=1"], "NOPE"),
         ([str(tmp_path / "missing.mcap"), "--set", "PID_KP=3"], "no such file"),
         ([str(vehicle), "--set", "PID_KP=3"], "not a `rov-sim run` log"),
-        ([str(lost), "--set", "PID_KP=3"], "nowhere"),
     ]:
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err and "Traceback" not in err, (argv, err)
+    # The scenario's text travels in the log, so a run whose scenario file is gone can still be re-flown.
+    assert main([str(lost), "--set", "PID_KP=3", "--out", str(tmp_path / "lost-whatif.mcap")]) == 0
