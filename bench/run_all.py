@@ -1,0 +1,49 @@
+"""Run every benchmark one after the other and print their figures.
+
+    python bench/run_all.py            # full durations (several minutes: the loop bench alone is 60 s ×2)
+    python bench/run_all.py --quick    # shorter runs, for a first look
+
+Figures on a shared machine are noisy; each benchmark compares ratios measured in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+FULL = [
+    ["bench_sim.py"],
+    ["bench_logging.py"],
+    ["bench_loop.py", "--duration", "60"],
+    ["bench_loop.py", "--duration", "60", "--no-log"],
+    ["bench_gcs.py", "--seconds", "20"],
+    ["bench_stability.py"],
+]
+QUICK = [
+    ["bench_sim.py", "--runs", "200", "--scalar-runs", "4", "--repeat", "2"],
+    ["bench_logging.py", "--quick", "--repeats", "2"],
+    ["bench_loop.py", "--duration", "10"],
+    ["bench_loop.py", "--duration", "10", "--no-log"],
+    ["bench_gcs.py", "--seconds", "8"],
+    ["bench_stability.py", "--repeat", "5"],
+]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="shorter runs")
+    args = ap.parse_args()
+    failed = 0
+    for cmd in QUICK if args.quick else FULL:
+        print(f"\n===== {' '.join(cmd)}", flush=True)
+        rc = subprocess.call([sys.executable, str(HERE / cmd[0]), *cmd[1:]])
+        failed += rc != 0
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
