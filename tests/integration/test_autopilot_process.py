@@ -89,14 +89,18 @@ def test_paper_trajectory_flown_in_auto_follows_the_reference(start_vehicle: Sta
     assert any("mission complete" in t for t in gcs.texts), gcs.texts
     legs = [it.seq for it in items if it.command == M.MAV_CMD_NAV_WAYPOINT and it.seq > 0]
     assert reached == legs
-    # Telemetry: each depth beside the reference sent within 10 ms of it (1 s of simulated time).
+    # Telemetry: each depth beside the reference interpolated at the same vehicle time (the reference is
+    # piecewise linear, so interpolating between its samples is exact away from the corners).
     ref_times = sorted(ref)
     pairs = []
     for t, z in depth.items():
         i = bisect.bisect_left(ref_times, t)
-        near = [ref_times[j] for j in (i - 1, i) if 0 <= j < len(ref_times) and abs(ref_times[j] - t) <= 10]
-        if near:
-            pairs.append((z, ref[min(near, key=lambda u: abs(u - t))]))
+        if 0 < i < len(ref_times) and ref_times[i] - ref_times[i - 1] <= 100:
+            t0, t1 = ref_times[i - 1], ref_times[i]
+            r_t = ref[t0] + (ref[t1] - ref[t0]) * (t - t0) / (t1 - t0) if t1 > t0 else ref[t0]
+            pairs.append((z, r_t))
+        elif t in ref:
+            pairs.append((z, ref[t]))
     assert len(pairs) > 20  # the test process shares two CPUs with a vehicle running flat out
     assert max(r for _, r in pairs) > 0.75  # the 0.8 m leg was flown
     assert max(abs(z - r) for z, r in pairs) < 0.05
