@@ -94,7 +94,7 @@ class GcsApp(App[int]):
         self._record(m.VehicleText(self.model.state.time, severity, text, local=True))
 
     def _record(self, message: m.VehicleText) -> None:
-        self.model.log.append(LogLine(message.time, message.severity, message.text, message.local))
+        self.model.log.append(LogLine(message.vehicle_time, message.severity, message.text, message.local))
         self.events.publish(message)
 
     # --- messages from the source ------------------------------------------------------------

@@ -54,9 +54,13 @@ class InspectorSnapshot(Message):
 
 @dataclass
 class VehicleText(Message):
-    """A STATUSTEXT from the vehicle, or an event the GCS itself announces (``local``)."""
+    """A STATUSTEXT from the vehicle, or an event the GCS itself announces (``local``).
 
-    time: float
+    ``vehicle_time``: seconds of the vehicle's clock (boot time live, log time in replay); not
+    ``time``, which Textual's ``Message.__post_init__`` overwrites with its own monotonic clock.
+    """
+
+    vehicle_time: float
     severity: int
     text: str
     local: bool = False

@@ -161,7 +161,7 @@ class DashboardScreen(Screen[None]):
     def _on_event(self, message: Message) -> None:
         if isinstance(message, m.VehicleText):
             # From the message itself: by the time this runs, more lines may be in the model's log.
-            line = LogLine(message.time, message.severity, message.text, message.local)
+            line = LogLine(message.vehicle_time, message.severity, message.text, message.local)
             self.query_one("#log", RichLog).write(self._log_text(line))
         elif isinstance(message, m.PlaybackChanged) and message.metrics:
             text = "\n".join(f"{k:<18} {v}" for k, v in message.metrics)

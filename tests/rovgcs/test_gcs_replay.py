@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 from gcs_helpers import text_of, wait_for
-from textual.widgets import DataTable
+from textual.widgets import DataTable, RichLog
 
 from autopilot.log import RunLogger, load_run
 from rovgcs.app import GcsApp
@@ -102,5 +102,30 @@ def test_mission_and_parameters_show_the_log_read_only(step_log: tuple[Path, dic
             assert "parameters as recorded in the log" in text_of(app.screen.query_one("#param-progress"))
             await pilot.press("e")
             assert isinstance(app.screen, ParametersScreen), "no editing in a replay"
+
+    asyncio.run(run())
+
+
+def test_message_log_is_stamped_with_the_log_time(step_log: tuple[Path, dict[str, float]]) -> None:
+    """Each line of the message log carries the time of the log (vehicle) it came from, not the GCS's clock."""
+    path, _ = step_log
+
+    async def run() -> None:
+        source = ReplaySource(path, playing=False)
+        app = GcsApp(source)
+        async with app.run_test(size=(150, 45)) as pilot:
+            await wait_for(pilot, lambda: "REPLAY step.mcap" in text_of(app.screen.query_one("#linkbar")))
+            source.seek(30.0)
+            await wait_for(pilot, lambda: any(not line.local for line in app.model.log), what="the log's events")
+            data = ReplayData(load_run(path))
+            logged = [(round(e.t, 3), e.text) for e in data.events_between(-1.0, 30.0)]
+            assert logged, "the run logs events"
+            shown = [(round(line.time, 3), line.text) for line in app.model.log if not line.local]
+            assert shown == logged
+            rich_log = app.screen.query_one("#log", RichLog)
+            rendered = ["".join(seg.text for seg in strip) for strip in rich_log.lines]
+            assert any(r.startswith("    0.0 gcs replaying step.mcap") for r in rendered), rendered
+            first_event = f"{logged[0][0]:7.1f} veh {logged[0][1]}"
+            assert any(r.startswith(first_event[:30]) for r in rendered), (first_event, rendered)
 
     asyncio.run(run())

@@ -1,0 +1,91 @@
+"""Snapshot tests (pytest-textual-snapshot): the rendered layout of the Mission, Parameters and
+dashboard screens at a fixed terminal size, compared with the SVG baselines in ``__snapshots__``.
+
+Each screen is shown in a state that does not depend on the clock or on a running vehicle:
+
+* Mission and Parameters: a live link listening on an ephemeral port with no vehicle behind it
+  (``udpin:127.0.0.1:0``: the link bar says it waits for a heartbeat, with no age or rate); the
+  Parameters screen is fed the vocabulary's defaults through the same message the link posts.
+* Dashboard: a replay of a real simulator run (the shipped ``step`` scenario, seeded, logged by the
+  real recorder in the test), paused and sought to its 3000th tick (t = 30 s), so values, plots,
+  messages and metrics are those of the log, not of the wall clock.
+
+Regenerate the baselines after an intended layout change with ``pytest --snapshot-update``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from gcs_helpers import text_of, wait_for
+from textual.pilot import Pilot
+
+from autopilot.log import RunLogger, load_run
+from autopilot.vocabulary.params import PARAMS
+from rovgcs import messages as m
+from rovgcs.app import GcsApp
+from rovgcs.live import LiveLink
+from rovgcs.replay import ReplayData, ReplaySource
+from sim.runner import run as run_scenario
+from sim.scenario import load as load_scenario
+
+SIZE = (140, 40)
+#: No vehicle will ever answer on an ephemeral port: the link stays "waiting for a heartbeat".
+NO_VEHICLE = "udpin:127.0.0.1:0"
+
+
+@pytest.fixture(scope="module")
+def step_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real 60 s run of the ``step`` scenario (fixed seed in the scenario: the same log every time)."""
+    path = tmp_path_factory.mktemp("snap") / "step.mcap"
+    scenario = load_scenario("step")
+    with RunLogger(path=path, scenario=scenario.name, threaded=False) as logger:
+        run_scenario(scenario, logger=logger)
+    return path
+
+
+def test_mission_screen_with_the_paper_preset(snap_compare) -> None:  # type: ignore[no-untyped-def]
+    app = GcsApp(LiveLink(NO_VEHICLE))
+
+    async def before(pilot: Pilot) -> None:
+        await pilot.press("f2", "p")
+        await wait_for(pilot, lambda: "paper's preset" in text_of(app.screen.query_one("#transfer-status")))
+        await pilot.pause()
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=before)
+
+
+def test_parameters_screen_with_the_vehicle_table(snap_compare) -> None:  # type: ignore[no-untyped-def]
+    app = GcsApp(LiveLink(NO_VEHICLE))
+    defaults = {name: float(spec.default) for name, spec in PARAMS.items()}
+
+    async def before(pilot: Pilot) -> None:
+        await pilot.press("f3")
+        # What the live link posts when the vehicle's PARAM_VALUE stream is complete.
+        app.post_message(m.ParamsReceived(defaults, len(defaults), len(defaults), True))
+        await wait_for(pilot, lambda: "parameters from the vehicle" in text_of(app.screen.query_one("#param-progress")))
+        await pilot.press("down", "down", "down")  # L1_GAMMA, a gain: its doc in the side panel
+        await pilot.pause()
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=before)
+
+
+def test_dashboard_replay_paused_at_30_s(snap_compare, step_log: Path) -> None:  # type: ignore[no-untyped-def]
+    data = ReplayData(load_run(step_log))
+    source = ReplaySource(step_log, playing=False, data=data)
+    app = GcsApp(source)
+    # Log time counts from the file's creation, a wall-clock instant a few ms before the first tick:
+    # seek to the 3000th tick (30 s of controller time) itself, wherever that offset put it.
+    tick_3000 = float(data.t[2999]) + 1e-4
+
+    async def before(pilot: Pilot) -> None:
+        await wait_for(pilot, lambda: "rms error" in text_of(app.screen.query_one("#metrics")), what="the metrics")
+        source.seek(tick_3000)
+        await wait_for(pilot, lambda: "   30.0 / 60.0 s" in text_of(app.screen.query_one("#linkbar")))
+        await wait_for(pilot, lambda: "reference 0.500 m" in text_of(app.screen.query_one("#vehicle")))
+        plot = app.screen.query_one("#plot-depth")
+        await wait_for(pilot, lambda: any(0x2800 < ord(c) <= 0x28FF for c in text_of(plot)), what="the plot")
+        await pilot.pause(0.2)  # a redraw tick after the last batch
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=before)
