@@ -88,7 +88,7 @@ class Failsafes:
             if depth > self.depth_max and armed and not self.active["depth"]:
                 self.active["depth"] = True
                 events.append(FailsafeEvent("depth", Action.SURFACE,
-                                            f"depth {depth:.2f} m beyond DEPTH_MAX {self.depth_max:g} m: surface"))
+                                            f"depth {depth:.3f} m beyond DEPTH_MAX {self.depth_max:g} m: surface"))
             elif self.active["depth"] and depth < self.depth_max - DEPTH_HYSTERESIS:
                 self.active["depth"] = False
                 events.append(FailsafeEvent("depth", Action.NONE, "back above DEPTH_MAX", cleared=True))

@@ -1,13 +1,14 @@
 """The flight modes as reference generators: each tick, (r, ṙ) for the depth controller.
 
 * MANUAL — the pilot's MANUAL_CONTROL z commands the vertical rate of the reference (PILOT_RATE at
-  full stick); the reference stays in [0, DEPTH_MAX].
+  full stick); the reference stays in [0, DEPTH_MAX − margin] (see :data:`DEPTH_MARGIN`).
 * ALT_HOLD — the depth at entry.
 * AUTO — the mission's :class:`~autopilot.core.trajectory.Trajectory`, started at the entry depth
   from the current mission item; after its last hold the last depth is held.
 * GUIDED — the last SET_POSITION_TARGET depth, approached at WP_RATE_MAX (a set-point step would
   ask the thrusters for an impulse; a ramp is what the trajectory generator would give too).
-* SURFACE — up at SURF_RATE from where the reference is, then 0.
+* SURFACE — up at SURF_RATE from where the vehicle is (also from below DEPTH_MAX, where the depth
+  failsafe sends it), then 0.
 
 Clock-free: ``t`` is the controller clock (simulated time in SITL), ``dt`` the tick.
 """
@@ -19,6 +20,12 @@ from dataclasses import dataclass, field
 from autopilot.core.trajectory import Trajectory
 from autopilot.vocabulary.mission import Waypoint
 from autopilot.vocabulary.modes import Mode
+
+#: How far above DEPTH_MAX (m) the pilot's and GUIDED references stop. A reference *at* DEPTH_MAX
+#: would put the vehicle on the depth failsafe's threshold: the few centimetres it overshoots on
+#: stopping, or sensor noise, would trip it and surface a vehicle the operator merely sent to the
+#: limit. Never more than half of DEPTH_MAX, so a shallow limit still leaves room to dive.
+DEPTH_MARGIN = 0.2
 
 
 @dataclass(frozen=True)
@@ -75,15 +82,22 @@ class ReferenceGenerator:
         self.depth_max, self.surf_rate = depth_max, surf_rate
         self.pilot_rate, self.guided_rate = pilot_rate, guided_rate
 
+    @property
+    def depth_limit(self) -> float:
+        """Deepest reference a mode may command: DEPTH_MAX less :data:`DEPTH_MARGIN`."""
+        return self.depth_max - min(DEPTH_MARGIN, 0.5 * self.depth_max)
+
     def _clamp(self, depth: float) -> float:
-        return min(max(depth, 0.0), self.depth_max)
+        return min(max(depth, 0.0), self.depth_limit)
 
     # --- mode changes --------------------------------------------------------------------------
 
     def enter(self, mode: Mode, t: float, depth: float) -> None:
         """Start ``mode`` at controller time ``t`` with the vehicle at (estimated) ``depth``."""
         self.mode = mode
-        here = self._clamp(depth)
+        # SURFACE starts where the vehicle is even below the limit (the depth failsafe sends it
+        # there): clamping would step the reference up and the vehicle would rise faster than SURF_RATE.
+        here = max(depth, 0.0) if mode is Mode.SURFACE else self._clamp(depth)
         self.r, self.r_dot = here, 0.0
         self.target = here
         self.stick_rate = 0.0
@@ -113,7 +127,7 @@ class ReferenceGenerator:
         self.stick_rate = -self.pilot_rate * max(-1.0, min(1.0, (z - 500.0) / 500.0))
 
     def set_target(self, depth: float) -> float:
-        """GUIDED set-point (clamped to [0, DEPTH_MAX]); returns the depth adopted."""
+        """GUIDED set-point (clamped to [0, :attr:`depth_limit`]); returns the depth adopted."""
         self.target = self._clamp(depth)
         return self.target
 
@@ -135,7 +149,11 @@ class ReferenceGenerator:
         return self.r, self.r_dot
 
     def _ramp_by(self, step: float, dt: float) -> None:
-        new = self._clamp(self.r + step)
+        # Never deeper than the limit, but a reference already below it (SURFACE from beyond the
+        # limit) rises at its own rate rather than jumping up to the limit.
+        new = max(self.r + step, 0.0)
+        if step > 0.0:
+            new = min(new, max(self.r, self.depth_limit))
         self.r_dot = (new - self.r) / dt
         self.r = new
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from autopilot.vehicle.reference import FlightPlan, ReferenceGenerator
+from autopilot.vehicle.reference import DEPTH_MARGIN, FlightPlan, ReferenceGenerator
 from autopilot.vocabulary.mission import Waypoint, encode, paper_trajectory
 from autopilot.vocabulary.modes import Mode
 
@@ -56,13 +56,34 @@ def test_manual_stick_commands_the_rate_and_the_reference_stays_in_bounds() -> N
     assert run(g, 7.0, 1.0) == (0.0, 0.0)
 
 
-def test_guided_ramps_to_the_set_point_clamped_to_depth_max() -> None:
+def test_guided_ramps_to_the_set_point_clamped_short_of_depth_max() -> None:
     g = gen()
     g.enter(Mode.GUIDED, 0.0, 0.0)
-    assert g.set_target(9.0) == 5.0
+    assert g.set_target(9.0) == 5.0 - DEPTH_MARGIN
     r, _ = run(g, 0.0, 2.0)
     assert r == pytest.approx(1.0)
-    assert run(g, 2.0, 20.0) == (5.0, 0.0)
+    assert run(g, 2.0, 20.0) == (5.0 - DEPTH_MARGIN, 0.0)
+
+
+def test_a_full_stick_dive_stops_short_of_the_depth_failsafe_threshold() -> None:
+    g = gen()
+    g.enter(Mode.MANUAL, 0.0, 0.0)
+    g.set_stick(0)
+    r, r_dot = run(g, 0.0, 30.0)  # 9 m of stick at 0.3 m/s
+    assert (r, r_dot) == (pytest.approx(5.0 - DEPTH_MARGIN), 0.0)
+    shallow = ReferenceGenerator(depth_max=0.2, surf_rate=0.1, pilot_rate=0.3, guided_rate=0.5)
+    shallow.enter(Mode.MANUAL, 0.0, 0.0)
+    shallow.set_stick(0)
+    assert run(shallow, 0.0, 5.0)[0] == pytest.approx(0.1)  # half of a shallow limit is still usable
+
+
+def test_surface_from_beyond_depth_max_rises_at_surf_rate_without_a_step() -> None:
+    g = gen()
+    g.configure(depth_max=1.0, surf_rate=0.1, pilot_rate=0.3, guided_rate=0.5)  # lowered while at 1.5 m
+    g.enter(Mode.SURFACE, 0.0, 1.5)
+    assert g.r == 1.5
+    r, r_dot = run(g, 0.0, 1.0)
+    assert r == pytest.approx(1.4) and r_dot == pytest.approx(-0.1)
 
 
 def test_auto_flies_the_paper_trajectory_and_reports_items_reached() -> None:

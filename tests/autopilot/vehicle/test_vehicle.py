@@ -277,3 +277,36 @@ def test_manual_stick_drives_the_depth_and_a_silent_stick_holds() -> None:
     b.run(10.0)  # no MANUAL_CONTROL any more: after STICK_TIMEOUT (1 s) the stick counts as centred
     assert b.vehicle.reference.r == pytest.approx(r + 0.3 * 1.0, abs=0.02)
     assert b.depth == pytest.approx(b.vehicle.reference.r, abs=0.15)  # settling after a 0.3 m/s stop
+
+
+def test_a_full_stick_dive_to_depth_max_holds_below_it_without_the_failsafe() -> None:
+    b = Bench(DEPTH_MAX=1.0)
+    b.run(0.5)
+    assert b.arm() == mav.MAV_RESULT_ACCEPTED  # MANUAL
+
+    def stick_down(bench: Bench) -> None:
+        if bench.vehicle.k % 10 == 0:
+            bench.send(mav.MAVLink_manual_control_message(1, 0, 0, 0, 0, 0))
+
+    deepest: list[float] = []
+    b.run(15.0, lambda bench: (stick_down(bench), deepest.append(bench.depth)))  # the pilot keeps pushing
+    b.run(10.0, lambda bench: deepest.append(bench.depth))
+    assert b.vehicle.mode is Mode.MANUAL and b.vehicle.armed
+    assert not any("Failsafe" in t for t in b.texts()), b.texts()
+    assert 0.7 < max(deepest) < 1.0
+
+
+def test_depth_failsafe_surfaces_from_where_the_vehicle_is_at_surf_rate() -> None:
+    b = Bench()
+    b.run(0.5)
+    b.set_mode(Mode.GUIDED)
+    b.arm()
+    b.send(mav.MAVLink_set_position_target_local_ned_message(0, 1, 1, mav.MAV_FRAME_LOCAL_NED, 0b110111111011,
+                                                             0, 0, 1.5, 0, 0, 0, 0, 0, 0, 0, 0))
+    b.run(30.0)
+    b.param_set("DEPTH_MAX", 1.0)  # now 0.5 m beyond the limit
+    b.run(0.1)
+    assert b.vehicle.mode is Mode.SURFACE
+    assert b.vehicle.reference.r > 1.4  # no step up to the limit
+    b.run(2.0)
+    assert b.depth > 1.2  # SURF_RATE 0.1 m/s, not a jump of half a metre
