@@ -47,6 +47,7 @@ from autopilot.vehicle.reference import FlightPlan, ReferenceGenerator
 from autopilot.vehicle.sensor_health import DepthSensorHealth
 from autopilot.vocabulary.mission import MissionItem, MissionLimits, Waypoint
 from autopilot.vocabulary.modes import Mode
+from autopilot.vocabulary.params import PARAMS
 from autopilot.vocabulary.topics import TOPIC_MISSION, TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH, LogLevel
 from autopilot.vocabulary.topics import log_level_from_mav_severity as _level
 
@@ -60,6 +61,9 @@ RESTART_PARAMS = frozenset({"LOOP_RATE_HZ", "SYSID_THISMAV"})
 STICK_TIMEOUT = 1.0
 #: Modes that need a trusted depth reading to mean anything.
 CLOSED_LOOP_MODES = frozenset({Mode.ALT_HOLD, Mode.AUTO, Mode.GUIDED})
+#: Parameter groups the loop's stability margins do not depend on: changing one of these keeps the
+#: last margin result, so setting a failsafe or a limit does not make arming wait for a recomputation.
+MARGIN_FREE_GROUPS = frozenset({"limits", "failsafe", "system"})
 
 
 class Recorder(Protocol):
@@ -148,6 +152,7 @@ class Vehicle:
         self.failsafes = Failsafes(p)
         self.reference = ReferenceGenerator(p["DEPTH_MAX"], p["SURF_RATE"], p["PILOT_RATE"], p["WP_RATE_MAX"])
         self._applied_version = self.params.version
+        self._margin_version = self._applied_version  #: the version whose margin arming needs
         self._margins.request(self._applied_version, p)
 
         self.mode = Mode.MANUAL
@@ -197,8 +202,10 @@ class Vehicle:
         self.snapshot.vmax, self.snapshot.force_max = p["THR_VMAX"], force_max(p)
         version = self.params.version
         self._applied_version = version
-        self._margins.request(version, p)
         changed, self._changed = self._changed, []
+        if not changed or any(PARAMS[name].group not in MARGIN_FREE_GROUPS for name in changed):
+            self._margins.request(version, p)
+            self._margin_version = version
         self.rec.log(TOPIC_PARAMS, params_record(self.params.values, version, changed, self._change_source))
 
     # --- the tick -----------------------------------------------------------------------------
@@ -380,7 +387,7 @@ class Vehicle:
             failures = prearm_failures(params=self.in_force(), sensor_reason=self.health.reason(self.t),
                                        depth=self.depth_estimate, mode=self.mode,
                                        has_plan=bool(self.missions.waypoints),
-                                       margin=self._margins.result(self._applied_version))
+                                       margin=self._margins.result(self._margin_version))
             if failures:
                 for text in failures:
                     self.announce(f"PreArm: {text}", Severity.WARNING)

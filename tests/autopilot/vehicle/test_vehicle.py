@@ -8,14 +8,14 @@ The link clock ``now`` advances with the ticks (real-time pacing is the runner's
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import pytest
 
 from autopilot.mavlink.intake import FrameIntake
 from autopilot.mavlink.statustext import StatusTextJoiner
 from autopilot.mavlink.wire import Encoder, Message, mav
-from autopilot.vehicle.arming import MarginCheck
+from autopilot.vehicle.arming import MarginCheck, sampled_phase_margin
 from autopilot.vehicle.sitl_adapter import SitlAdapter
 from autopilot.vehicle.vehicle import Vehicle
 from autopilot.vocabulary.mission import MissionItem, encode, paper_trajectory
@@ -310,3 +310,25 @@ def test_depth_failsafe_surfaces_from_where_the_vehicle_is_at_surf_rate() -> Non
     assert b.vehicle.reference.r > 1.4  # no step up to the limit
     b.run(2.0)
     assert b.depth > 1.2  # SURF_RATE 0.1 m/s, not a jump of half a metre
+
+
+def test_setting_a_failsafe_or_limit_keeps_the_stability_result_so_arming_need_not_wait() -> None:
+    computed: list[float] = []
+
+    def margin(params: Mapping[str, float]) -> tuple[float, bool]:
+        computed.append(params["PID_KP"])
+        return sampled_phase_margin(params)
+
+    b = Bench()
+    b.vehicle = v = Vehicle(defaults(), rate_hz=100.0, margin_check=MarginCheck(margin, process=False))
+    v.start(0.0)
+    b.link = v.new_link("test")
+    b.run(0.5)
+    for name, value in (("FS_GCS_ENABLE", 2), ("DEPTH_MAX", 3.0), ("SYSID_THISMAV", 2)):
+        b.param_set(name, value)
+        b.run(0.05)
+    assert computed == [8.0]  # only the start-up check: none of these changes the loop
+    assert b.arm() == mav.MAV_RESULT_ACCEPTED
+    b.param_set("PID_KP", 9.0)
+    b.run(0.05)
+    assert computed == [8.0, 9.0]
