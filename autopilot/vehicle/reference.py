@@ -18,14 +18,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from autopilot.core.trajectory import Trajectory
-from autopilot.vocabulary.mission import Waypoint
+from autopilot.vocabulary.mission import Waypoint, deepest_reference
 from autopilot.vocabulary.modes import Mode
 
-#: How far above DEPTH_MAX (m) the pilot's and GUIDED references stop. A reference *at* DEPTH_MAX
-#: would put the vehicle on the depth failsafe's threshold: the few centimetres it overshoots on
-#: stopping, or sensor noise, would trip it and surface a vehicle the operator merely sent to the
-#: limit. Never more than half of DEPTH_MAX, so a shallow limit still leaves room to dive.
-DEPTH_MARGIN = 0.2
+# The pilot's, GUIDED and mission references stop DEPTH_MARGIN short of DEPTH_MAX (never more than
+# half of it): a reference *at* DEPTH_MAX would put the vehicle on the depth failsafe's threshold,
+# and the few centimetres it overshoots on stopping would surface a vehicle merely sent to the limit.
 
 
 @dataclass(frozen=True)
@@ -85,7 +83,7 @@ class ReferenceGenerator:
     @property
     def depth_limit(self) -> float:
         """Deepest reference a mode may command: DEPTH_MAX less :data:`DEPTH_MARGIN`."""
-        return self.depth_max - min(DEPTH_MARGIN, 0.5 * self.depth_max)
+        return deepest_reference(self.depth_max)
 
     def _clamp(self, depth: float) -> float:
         return min(max(depth, 0.0), self.depth_limit)

@@ -87,17 +87,30 @@ class MissionError(ValueError):
         self.reason = reason
 
 
+#: How far short of DEPTH_MAX a commanded reference must stay (m): the depth failsafe trips beyond
+#: DEPTH_MAX, and a reference on the threshold would trip it with the first centimetre of overshoot.
+DEPTH_MARGIN = 0.2
+
+
+def deepest_reference(depth_max: float) -> float:
+    """The deepest reference any mode or mission may command: DEPTH_MAX less :data:`DEPTH_MARGIN`."""
+    return depth_max - min(DEPTH_MARGIN, 0.5 * depth_max)
+
+
 @dataclass(frozen=True)
 class MissionLimits:
-    """Bounds an uploaded trajectory must respect (from DEPTH_MAX, WP_RATE_MAX, WP_HOLD_MAX)."""
+    """Bounds an uploaded trajectory must respect (from DEPTH_MAX, WP_RATE_MAX, WP_HOLD_MAX).
 
-    depth_max: float = 5.0
+    ``depth_max`` is the deepest waypoint accepted, i.e. DEPTH_MAX less the failsafe margin.
+    """
+
+    depth_max: float = 4.8
     rate_max: float = 0.5
     hold_max: float = 3600.0
 
     @classmethod
     def from_params(cls, params: dict[str, float]) -> MissionLimits:
-        return cls(params["DEPTH_MAX"], params["WP_RATE_MAX"], params["WP_HOLD_MAX"])
+        return cls(deepest_reference(params["DEPTH_MAX"]), params["WP_RATE_MAX"], params["WP_HOLD_MAX"])
 
 
 def encode(waypoints: Sequence[Waypoint]) -> list[MissionItem]:

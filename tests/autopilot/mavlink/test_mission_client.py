@@ -78,7 +78,7 @@ def test_refused_upload_says_why(duplex):
     done, _ = run_op(link, client, client.upload(voc.encode([Waypoint(depth=8.0)]), link.now))
     assert not done.ok and done.code == mav.MAV_MISSION_INVALID_PARAM7
     assert done.text.startswith("invalid param7")
-    assert "depth 8 m outside [0, 5]" in done.text
+    assert "depth 8 m outside [0, 4.8]" in done.text
     assert len(server.waypoints) == 3  # the previous mission stays
 
 

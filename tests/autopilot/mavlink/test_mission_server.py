@@ -93,7 +93,7 @@ def test_invalid_upload_is_refused_with_its_code_and_the_old_mission_stays(carry
     assert ack.get_type() == "MISSION_ACK" and ack.type == mav.MAV_MISSION_INVALID_PARAM7
     joiner = StatusTextJoiner()
     texts = [t for t in (joiner.feed(m) for m in replies if m.get_type() == "STATUSTEXT") if t]
-    assert texts == ["Mission refused: item 2: depth 7 m outside [0, 5] (altitude = -depth)"]
+    assert texts == ["Mission refused: item 2: depth 7 m outside [0, 4.8] (altitude = -depth)"]
     assert server.items == before and server.version == 1
 
 

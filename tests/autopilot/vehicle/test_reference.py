@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from autopilot.vehicle.reference import DEPTH_MARGIN, FlightPlan, ReferenceGenerator
-from autopilot.vocabulary.mission import Waypoint, encode, paper_trajectory
+from autopilot.vehicle.reference import FlightPlan, ReferenceGenerator
+from autopilot.vocabulary.mission import DEPTH_MARGIN, Waypoint, encode, paper_trajectory
 from autopilot.vocabulary.modes import Mode
 
 DT = 0.01

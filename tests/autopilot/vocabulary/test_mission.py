@@ -58,3 +58,15 @@ def test_bad_items_are_refused_with_the_right_code(bad, code):
 def test_bad_wpl_files_name_the_line(text, where):
     with pytest.raises(ValueError, match=where):
         m.from_wpl(text, source="f.waypoints")
+
+
+def test_waypoints_must_stay_short_of_the_depth_failsafe():
+    # A waypoint on DEPTH_MAX would trip the depth failsafe with the first centimetre of overshoot.
+    limits = m.MissionLimits.from_params({"DEPTH_MAX": 5.0, "WP_RATE_MAX": 0.5, "WP_HOLD_MAX": 3600.0})
+    assert limits.depth_max == pytest.approx(5.0 - m.DEPTH_MARGIN)
+    ok = m.encode([m.Waypoint(4.8, 0.1, 1.0)])
+    assert m.decode(ok, limits)[0].depth == 4.8
+    with pytest.raises(m.MissionError, match=r"outside \[0, 4.8\]") as err:
+        m.decode(m.encode([m.Waypoint(5.0, 0.1, 1.0)]), limits)
+    assert err.value.code == m.MISSION_INVALID_PARAM7
+    assert m.deepest_reference(0.2) == pytest.approx(0.1)  # a shallow limit keeps half of it to dive
