@@ -14,6 +14,7 @@ from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import Footer, RichLog, Static
 
+from autopilot.vocabulary.mission import deepest_reference
 from autopilot.vocabulary.modes import Mode
 from rovgcs import messages as m
 from rovgcs.model import WINDOWS, LogLine
@@ -114,6 +115,11 @@ class DashboardScreen(Screen[None]):
 
     app: GcsApp
 
+    def __init__(self) -> None:
+        super().__init__()
+        #: A GUIDED depth asked for outside GUIDED, sent when the vehicle accepts the mode change.
+        self._pending_depth: float | None = None
+
     def compose(self) -> ComposeResult:
         yield LinkBar(id="linkbar")
         with Horizontal(id="body"):
@@ -122,7 +128,8 @@ class DashboardScreen(Screen[None]):
                 yield Readout(id="controller")
                 yield Readout(id="mission-progress")
                 yield Static(id="metrics")
-                log = RichLog(id="log", max_lines=500, wrap=True, markup=False)
+                # min_width: RichLog wraps at 78 columns by default, wider than the panel (lines were cut off).
+                log = RichLog(id="log", max_lines=500, wrap=True, markup=False, min_width=20)
                 log.can_focus = False  # its arrow keys would shadow the replay's seek keys; the mouse scrolls it
                 yield log
             with Vertical(id="plots"):
@@ -163,6 +170,15 @@ class DashboardScreen(Screen[None]):
             # From the message itself: by the time this runs, more lines may be in the model's log.
             line = LogLine(message.vehicle_time, message.severity, message.text, message.local)
             self.query_one("#log", RichLog).write(self._log_text(line))
+        elif isinstance(message, m.CommandResult) and message.command == f"mode {Mode.GUIDED.name}":
+            depth, self._pending_depth = self._pending_depth, None
+            commands = self.app.commands
+            if depth is not None and commands is not None:
+                if message.ok:
+                    commands.set_depth(depth)
+                    self.app.announce(f"GUIDED depth set-point {depth:g} m sent")
+                else:
+                    self.app.announce(f"GUIDED depth set-point {depth:g} m not sent: {message.text}", 4)
         elif isinstance(message, m.PlaybackChanged) and message.metrics:
             text = "\n".join(f"{k:<18} {v}" for k, v in message.metrics)
             self.query_one("#metrics", Static).update(text)
@@ -231,23 +247,30 @@ class DashboardScreen(Screen[None]):
         if commands is None:
             return
         depth_max = self.app.model.param_value("DEPTH_MAX")
+        deepest = deepest_reference(depth_max)  # the vehicle clamps GUIDED set-points there
 
         def check(text: str) -> str | None:
             try:
                 depth = float(text)
             except ValueError:
                 return f"{text!r} is not a depth in metres"
-            if not 0.0 <= depth <= depth_max:
-                return f"{depth:g} m is outside [0, {depth_max:g}] m (DEPTH_MAX)"
+            if not 0.0 <= depth <= deepest:
+                return f"{depth:g} m is outside [0, {deepest:g}] m (DEPTH_MAX {depth_max:g} m less its margin)"
             return None
 
         def done(text: str | None) -> None:
             if text is None:
                 return
-            commands.set_depth(float(text))
-            self.app.announce(f"GUIDED depth set-point {float(text):g} m sent")
-            if self.app.model.state.custom_mode != Mode.GUIDED:
+            depth = float(text)
+            if self.app.model.state.custom_mode == Mode.GUIDED:
+                commands.set_depth(depth)
+                self.app.announce(f"GUIDED depth set-point {depth:g} m sent")
+            else:
+                # The vehicle (like ArduSub) ignores set-points outside GUIDED: enter it first and
+                # send the depth once the mode change is accepted (see _on_event).
+                self._pending_depth = depth
                 commands.set_mode(Mode.GUIDED)
+                self.app.announce(f"mode GUIDED requested, then depth set-point {depth:g} m")
 
         current = self.app.model.state.reference
         self.app.push_screen(PromptScreen("Go to depth (m, positive down), in GUIDED:",

@@ -169,6 +169,8 @@ class PeerVehicle:
                     self.send(self.mission.handle(msg, now))
                 elif msg_id == mav.MAVLINK_MSG_ID_COMMAND_LONG:
                     self.send(self._command(msg, now))
+                elif msg_id == mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED and self.mode is Mode.GUIDED:
+                    self.reference = float(msg.z)  # like the vehicle: set-points count only in GUIDED
             self.send(self.params.poll(now) + self.mission.poll(now))
             while not self.outbox.empty():
                 self.send([self.outbox.get_nowait()])

@@ -1,7 +1,7 @@
 """Layout guards: the key widgets of each screen are there, visible and sized, at two terminal sizes.
 
-(Textual's pixel snapshots need pytest-textual-snapshot, which this environment does not have; these
-checks catch the regressions that matter to an operator: a plot squeezed to nothing, a panel gone.)
+(The rendered screens are also compared with SVG baselines in test_gcs_snapshots.py; these checks
+name the regressions that matter to an operator: a plot squeezed to nothing, a panel gone.)
 """
 
 from __future__ import annotations

@@ -87,13 +87,20 @@ def test_go_to_depth_sends_a_guided_set_point() -> None:
                 assert isinstance(app.screen, PromptScreen)
                 app.screen.query_one("#answer", Input).value = "9"
                 await pilot.press("enter")
-                assert "outside [0, 5] m (DEPTH_MAX)" in text_of(app.screen.query_one("#error"))
+                assert "outside [0, 4.8] m (DEPTH_MAX 5 m less its margin)" in text_of(app.screen.query_one("#error"))
                 app.screen.query_one("#answer", Input).value = "1.5"
                 await pilot.press("enter")
                 await wait_for(pilot, lambda: peer.commands("SET_POSITION_TARGET_LOCAL_NED"), what="the set-point")
                 target = peer.commands("SET_POSITION_TARGET_LOCAL_NED")[0]
                 assert target.z == 1.5 and target.type_mask == DEPTH_ONLY and target.target_system == 1
                 await wait_for(pilot, lambda: app.model.state.mode_name == "GUIDED", what="GUIDED")
+                # A vehicle ignores set-points outside GUIDED: the mode change goes first, the depth after
+                # its ACK, so the vehicle adopts it (the peer, like the vehicle, drops it in MANUAL).
+                order = [msg.get_type() for msg in peer.received
+                         if msg.get_type() in ("COMMAND_LONG", "SET_POSITION_TARGET_LOCAL_NED")]
+                assert order.index("COMMAND_LONG") < order.index("SET_POSITION_TARGET_LOCAL_NED")
+                assert peer.reference == 1.5
+                await wait_for(pilot, lambda: "reference 1.500 m" in text_of(app.screen.query_one("#vehicle")))
 
     asyncio.run(run())
 
@@ -122,5 +129,26 @@ def test_failsafe_sensor_fault_and_statustext_are_shown() -> None:
                 await wait_for(pilot, lambda: sum("burst line" in line.text for line in log.lines) >= 4)
                 shown = [line.text.split("veh ")[-1] for line in log.lines if "burst line" in line.text]
                 assert shown == [f"burst line {i}" for i in range(4)]
+
+    asyncio.run(run())
+
+
+def test_long_messages_wrap_inside_the_log_panel() -> None:
+    """A STATUSTEXT longer than the panel is wrapped to its width: every word stays readable."""
+
+    async def run() -> None:
+        port = free_udp_port()
+        app = GcsApp(LiveLink(f"udpin:127.0.0.1:{port}"))
+        with PeerVehicle(port, rate_hz=QUIET_HZ) as peer:
+            async with app.run_test(size=(140, 45)) as pilot:
+                await wait_for(pilot, lambda: app.model.link.connected)
+                text = "PreArm: phase margin 12.3 deg below ARM_MARGIN_PM 30 deg, gains refused END"
+                peer.say(text, Severity.WARNING)
+                log = app.screen.query_one("#log", RichLog)
+                await wait_for(pilot, lambda: any("END" in line.text for line in log.lines), what="the message")
+                width = log.scrollable_content_region.width
+                assert all(line.cell_length <= width for line in log.lines), "a line wider than the panel"
+                joined = " ".join(line.text.strip() for line in log.lines)
+                assert " ".join(text.split()) in " ".join(joined.split())
 
     asyncio.run(run())

@@ -68,7 +68,7 @@ def test_editing_refuses_what_the_vehicle_would_refuse() -> None:
             assert isinstance(app.screen, PromptScreen)
             await answer(pilot, "9")  # DEPTH_MAX is 5 m
             assert isinstance(app.screen, PromptScreen), "a refused value keeps the dialog open"
-            assert "depth 9 m outside [0, 5]" in text_of(app.screen.query_one("#error"))
+            assert "depth 9 m outside [0, 4.8]" in text_of(app.screen.query_one("#error"))
             await answer(pilot, "abc")
             assert "not a number" in text_of(app.screen.query_one("#error"))
             await answer(pilot, "1.25")
@@ -168,7 +168,7 @@ def test_the_vehicles_refusal_is_shown_in_words() -> None:
                 await pilot.press("f2", "u")
                 status = app.screen.query_one("#transfer-status")
                 await wait_for(pilot, lambda: "upload failed" in text_of(status), what="the refusal")
-                assert "depth 0.8 m outside [0, 0.5]" in text_of(status)
+                assert "depth 0.8 m outside [0, 0.3]" in text_of(status)
                 assert peer.mission.waypoints == ()
 
     asyncio.run(run())
