@@ -172,3 +172,25 @@ def test_the_vehicles_refusal_is_shown_in_words() -> None:
                 assert peer.mission.waypoints == ()
 
     asyncio.run(run())
+
+
+def test_a_bad_waypoints_file_is_refused_with_its_line_and_the_table_is_kept(tmp_path: Path) -> None:
+    async def run() -> None:
+        app = unconnected_app()
+        bad = tmp_path / "bad.waypoints"
+        bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t0\t0\t0\t1\n1\t0\t3\t16\t0\t0\t0\tdeep\t0\t0\t-1\t1\n")
+        too_deep = tmp_path / "deep.waypoints"
+        too_deep.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t0\t0\t0\t1\n1\t0\t3\t16\t0\t0\t0\t0\t0\t0\t-50\t1\n")
+        async with app.run_test(size=(150, 40)) as pilot:
+            await pilot.press("f2", "p")
+            before = rows(app)
+            await pilot.press("l")
+            await answer(pilot, str(bad))
+            assert isinstance(app.screen, PromptScreen), "a refused file keeps the dialog open"
+            assert ":3:" in text_of(app.screen.query_one("#error"))  # names the line
+            await answer(pilot, str(too_deep))
+            assert "depth 50 m" in text_of(app.screen.query_one("#error"))
+            await pilot.press("escape")
+            assert rows(app) == before  # nothing lost
+
+    asyncio.run(run())
