@@ -107,8 +107,13 @@ class SitlVehicle:
         self.stop()
 
 
-class Terminated(Exception):
-    """SIGTERM or SIGHUP reached the GCS."""
+class Terminated(SystemExit):
+    """SIGTERM or SIGHUP reached the GCS.
+
+    A SystemExit, not an Exception: the handler may fire while an asyncio task of the UI is running,
+    and asyncio keeps an ordinary exception in that task (the GCS would go on running) but lets
+    SystemExit and KeyboardInterrupt through to the caller of the loop.
+    """
 
 
 @contextlib.contextmanager

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from rich.text import Text
 from textual.pilot import Pilot
 from textual.widget import Widget
-from textual.widgets import Static
+from textual.widgets import Input, Static
 
 from rovgcs.widgets.plots import TimePlot
 from rovgcs.widgets.readout import Readout
@@ -22,6 +22,12 @@ async def wait_for(pilot: Pilot, predicate: Callable[[], bool], timeout: float =
             return
         await pilot.pause(0.05)
     assert predicate(), f"timed out after {timeout} s waiting for {what or predicate}"
+
+
+async def answer(pilot: Pilot, text: str) -> None:
+    """Put ``text`` in the open prompt (typing it key by key is slow in a busy process) and press Enter."""
+    pilot.app.screen.query_one("#answer", Input).value = text
+    await pilot.press("enter")
 
 
 def text_of(widget: Widget) -> str:

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from gcs_helpers import text_of, wait_for
-from textual.widgets import DataTable, Input
+from gcs_helpers import answer, text_of, wait_for
+from textual.widgets import DataTable
 
 from autopilot.log import load_run
 from autopilot.vocabulary.mission import paper_trajectory
@@ -23,11 +23,6 @@ from rovgcs.sitl import SitlVehicle
 from rovgcs.widgets.dialogs import ConfirmScreen
 
 SPEEDUP = 10.0  # simulated seconds per wall second: the paper's first ramp takes 4 s
-
-
-async def answer(pilot, text: str) -> None:  # type: ignore[no-untyped-def]
-    pilot.app.screen.query_one("#answer", Input).value = text
-    await pilot.press("enter")
 
 
 def param_status(app: GcsApp, name: str) -> str:

@@ -8,9 +8,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
-from gcs_helpers import text_of, wait_for
+from gcs_helpers import answer, text_of, wait_for
 from gcs_peer import QUIET_HZ, PeerVehicle
-from textual.widgets import DataTable, Input
+from textual.widgets import DataTable
 
 from autopilot.vocabulary.mission import Waypoint, decode, from_wpl, paper_trajectory
 from rovgcs.app import GcsApp
@@ -34,12 +34,6 @@ def rows(app: GcsApp) -> list[list[str]]:
 def flat(waypoints: Sequence[Waypoint]) -> list[float]:
     """Waypoint values in a row, to compare with float32 tolerance (missions travel as float32)."""
     return [v for w in waypoints for v in (w.depth, w.rate, w.hold)]
-
-
-async def answer(pilot, text: str) -> None:  # type: ignore[no-untyped-def]
-    """Put ``text`` in the prompt (typing it key by key is slow in a busy process) and press Enter."""
-    pilot.app.screen.query_one("#answer", Input).value = text
-    await pilot.press("enter")
 
 
 def test_paper_preset_table_and_preview() -> None:

@@ -6,9 +6,9 @@ import asyncio
 import dataclasses
 from pathlib import Path
 
-from gcs_helpers import text_of, wait_for
+from gcs_helpers import answer, text_of, wait_for
 from gcs_peer import QUIET_HZ, PeerVehicle
-from textual.widgets import DataTable, Input
+from textual.widgets import DataTable
 
 from autopilot.paramstore import load_param_file
 from autopilot.vocabulary.params import PARAMS
@@ -43,12 +43,6 @@ async def select(pilot, app: GcsApp, name: str) -> None:  # type: ignore[no-unty
     assert table.has_focus
     table.move_cursor(row=table.get_row_index(name))
     await pilot.pause(0.05)
-
-
-async def answer(pilot, text: str) -> None:  # type: ignore[no-untyped-def]
-    """Put ``text`` in the prompt (typing it key by key is slow in a busy process) and press Enter."""
-    pilot.app.screen.query_one("#answer", Input).value = text
-    await pilot.press("enter")
 
 
 def test_full_table_with_units_bounds_docs_and_search() -> None:
