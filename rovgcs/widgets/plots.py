@@ -42,7 +42,8 @@ class Series:
 
 
 def nice_limits(lo: float, hi: float, min_span: float = 0.0) -> tuple[float, float]:
-    """A y range that contains [lo, hi] with a little headroom, at least ``min_span`` wide.
+    """A y range that contains [lo, hi] with a little headroom, at least ``min_span`` wide, whose ends
+    and middle are round numbers (the three labels the gutter shows).
 
     The minimum span keeps sensor noise from filling the plot when nothing happens (a vehicle at
     rest shows a flat line, not millimetre wiggles blown up to full height).
@@ -52,11 +53,20 @@ def nice_limits(lo: float, hi: float, min_span: float = 0.0) -> tuple[float, flo
     span = hi - lo
     if span < min_span:
         mid = 0.5 * (lo + hi)
-        return mid - 0.5 * min_span, mid + 0.5 * min_span
-    if span <= 1e-12:
+        lo, hi = mid - 0.5 * min_span, mid + 0.5 * min_span
+    elif span <= 1e-12:
         pad = max(abs(hi) * 0.1, 0.05)
-        return lo - pad, hi + pad
-    return lo - 0.05 * span, hi + 0.05 * span
+        lo, hi = lo - pad, hi + pad
+    # A quarter of the range in a 1-2-2.5-5 step, ends rounded out to multiples of it (that is the
+    # headroom), an even number of steps: top, middle and bottom all read as round numbers.
+    raw = 0.25 * (hi - lo)
+    magnitude = 10.0 ** math.floor(math.log10(raw))
+    step = next(m * magnitude for m in (1.0, 2.0, 2.5, 5.0, 10.0) if m * magnitude >= raw)
+    bottom = math.floor(lo / step + 1e-9) * step
+    top = math.ceil(hi / step - 1e-9) * step
+    if round((top - bottom) / step) % 2:
+        top += step
+    return bottom, top
 
 
 def rasterise(x: np.ndarray, y: np.ndarray, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:

@@ -53,3 +53,15 @@ def test_every_screen_keeps_its_panels(size: tuple[int, int]) -> None:
             assert messages.right <= fields.x and fields.width > 0
 
     asyncio.run(run())
+
+
+def test_plot_ranges_end_and_centre_on_round_numbers():
+    # The gutter shows the top, middle and bottom of the range: an operator reads 0 / 0.5 / 1, not 0.0998.
+    from rovgcs.widgets.plots import nice_limits
+
+    assert nice_limits(0.0, 0.84) == (0.0, 1.0)
+    assert nice_limits(0.0, 0.8) == pytest.approx((0.0, 0.8))
+    lo, hi = nice_limits(-0.00018, 0.0012)
+    assert (lo, hi) == pytest.approx((-0.0005, 0.0015))
+    lo, hi = nice_limits(1.19, 1.21, min_span=0.5)  # noise at rest does not fill the plot
+    assert hi - lo >= 0.5 and lo <= 1.19 and hi >= 1.21
