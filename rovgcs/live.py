@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import queue
-import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -32,7 +31,7 @@ from autopilot.vocabulary.modes import Mode
 from rovgcs import messages as m
 from rovgcs.command_client import CommandClient
 from rovgcs.decode import MessageStats, StatusText, TelemetryDecoder
-from rovgcs.source import MessageTarget, TelemetrySource, VehicleCommands
+from rovgcs.source import TelemetrySource, VehicleCommands
 from rovgcs.state import LinkHealth, Sample
 
 #: Where every ground station listens: the vehicle sends to UDP 14550.
@@ -59,34 +58,15 @@ class LiveLink(TelemetrySource, VehicleCommands):
 
     def __init__(self, connection: str = DEFAULT_CONNECTION, *, link_timeout: float = 3.0,
                  target_sysid: int = 1, target_compid: int = mav.MAV_COMP_ID_AUTOPILOT1) -> None:
+        super().__init__()
         self.connection = connection
         self.description = connection
         self.link_timeout = link_timeout
         self._target_sysid = target_sysid
         self._target_compid = target_compid
         self._requests: queue.Queue[Request] = queue.Queue()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._target: MessageTarget | None = None
         #: Set when the worker could not open the connection (the reason, for the UI and the CLI).
         self.error: str | None = None
-
-    # --- lifecycle ---------------------------------------------------------------------------
-
-    def start(self, target: MessageTarget) -> None:
-        self._target = target
-        self._thread = threading.Thread(target=self._run, name=f"mavlink {self.connection}", daemon=True)
-        self._thread.start()
-
-    def stop(self, timeout: float = 2.0) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout)
-            self._thread = None
-
-    @property
-    def running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
 
     # --- commands (UI thread): queued closures the worker runs with its clock ----------------
 
@@ -121,10 +101,6 @@ class LiveLink(TelemetrySource, VehicleCommands):
         self._request(self._mission_download)
 
     # --- the worker --------------------------------------------------------------------------
-
-    def _post(self, message: m.Message) -> None:
-        if self._target is not None:
-            self._target.post_message(message)
 
     def _run(self) -> None:
         try:

@@ -32,7 +32,7 @@ from autopilot.vocabulary.params import PARAMS
 from autopilot.vocabulary.topics import TOPIC_MAVLINK_OUT, TOPIC_TICK, TOPIC_TRUTH, LogLevel
 from rovgcs import messages as m
 from rovgcs.decode import format_field
-from rovgcs.source import MessageTarget, Playback, TelemetrySource
+from rovgcs.source import Playback, TelemetrySource
 from rovgcs.state import InspectorRow, LinkHealth, Sample, VehicleState
 
 #: foxglove.LogLevel → MAV_SEVERITY, for the message log's colours.
@@ -249,6 +249,7 @@ class ReplaySource(TelemetrySource, Playback):
 
     def __init__(self, path: str | Path, *, speed: float = 1.0, playing: bool = True,
                  data: ReplayData | None = None) -> None:
+        super().__init__()
         self.path = Path(path)
         self.description = self.path.name
         self._data = data
@@ -257,9 +258,6 @@ class ReplaySource(TelemetrySource, Playback):
         self._speed = speed
         self._playing = playing
         self._jumped = True  # the first batch replaces the history
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._target: MessageTarget | None = None
 
     # --- Playback (UI thread) ----------------------------------------------------------------
 
@@ -300,22 +298,7 @@ class ReplaySource(TelemetrySource, Playback):
             self._position = min(max(0.0, self._position + seconds), self.duration)
             self._jumped = True
 
-    # --- lifecycle ---------------------------------------------------------------------------
-
-    def start(self, target: MessageTarget) -> None:
-        self._target = target
-        self._thread = threading.Thread(target=self._run, name=f"replay {self.path.name}", daemon=True)
-        self._thread.start()
-
-    def stop(self, timeout: float = 2.0) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout)
-            self._thread = None
-
-    def _post(self, message: m.Message) -> None:
-        if self._target is not None:
-            self._target.post_message(message)
+    # --- the worker thread ---------------------------------------------------------------------
 
     def _run(self) -> None:
         if self._data is None:

@@ -12,6 +12,7 @@ Every method returns at once; outcomes arrive later as messages.
 
 from __future__ import annotations
 
+import threading
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import Protocol
@@ -29,16 +30,42 @@ class MessageTarget(Protocol):
 
 
 class TelemetrySource(ABC):
-    """A worker that feeds the app; ``start`` returns at once, ``stop`` joins the worker."""
+    """A worker thread that feeds the app; ``start`` returns at once, ``stop`` joins the worker.
+
+    Subclasses implement :meth:`_run` (the blocking I/O loop, which returns once ``_stop`` is set)
+    and post what they read with :meth:`_post`.
+    """
 
     #: One line for the link bar: the connection string or the log file.
     description: str = ""
 
-    @abstractmethod
-    def start(self, target: MessageTarget) -> None: ...
+    def __init__(self) -> None:
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._target: MessageTarget | None = None
+
+    def start(self, target: MessageTarget) -> None:
+        self._target = target
+        self._thread = threading.Thread(target=self._run, name=f"{type(self).__name__} {self.description}",
+                                        daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _post(self, message: Message) -> None:
+        if self._target is not None:
+            self._target.post_message(message)
 
     @abstractmethod
-    def stop(self, timeout: float = 2.0) -> None: ...
+    def _run(self) -> None: ...
 
 
 class VehicleCommands(ABC):
