@@ -7,8 +7,12 @@ records (one ``pread`` of the index block, parsed with numpy: no Python step per
 when a chunk has no usable message index (a file cut just after it, or a writer that writes none)
 are its records walked one by one.
 
-The messages of the topics whose schema declares only numbers, integers and booleans (the 100 Hz
-controller tick and SITL truth) are parsed together, one msgspec decode per chunk: the chunk is
+The CDR topics (the 100 Hz controller tick and SITL truth, :mod:`autopilot.log.cdr`) are not
+parsed at all: their fixed-size records are gathered with one strided numpy copy per channel and
+chunk and viewed through the layout of their ``.msg`` definition (:func:`_cdr_part`).
+
+In logs written before that (every topic JSON), the messages of the topics whose schema declares
+only numbers, integers and booleans are parsed together, one msgspec decode per chunk: the chunk is
 made one JSON array by overwriting the record headers between the payloads with a comma and
 spaces (:func:`_as_array`), decoded into structs holding the union of those topics' fields, and
 turned into one float64 block (messages × fields) per topic by ``numpy.fromiter`` over
@@ -27,14 +31,14 @@ import operator
 import os
 import struct
 import zlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import msgspec
 import numpy as np
 
-from autopilot.log import encoding
+from autopilot.log import cdr, encoding
 from autopilot.log.index import _CHUNK_HEAD, OP_CHANNEL, OP_CHUNK, OP_MESSAGE, OP_SCHEMA, ChunkInfo
 
 _MESSAGE_DATA = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log time, publish time
@@ -243,8 +247,10 @@ def _parse(payloads: list[bytes], fields: tuple[str, ...] | None, times: np.ndar
 
 
 def decode_chunk(fd: int, info: ChunkInfo, specs: dict[int, tuple[str, ...] | None], start: int | None,
-                 end: int | None, result: BatchResult) -> None:
-    """Decode the wanted channels (``specs``: channel id → numeric field order, or None) of one chunk."""
+                 end: int | None, result: BatchResult, cdr_defs: Mapping[int, str] | None = None) -> None:
+    """Decode the wanted channels (``specs``: channel id → numeric field order, or None) of one chunk;
+    ``cdr_defs``: the channels that are CDR, with their ``.msg`` definitions."""
+    cdr_defs = cdr_defs or {}
     data = read_chunk(fd, info)
     result.uncompressed += len(data)
     wanted = list(specs)
@@ -271,12 +277,44 @@ def decode_chunk(fd: int, info: ChunkInfo, specs: dict[int, tuple[str, ...] | No
             order = np.argsort(offs, kind="stable")
             times, offs = times[order], offs[order]
         a, b = _payload_bounds(arr, offs, cid, info.offset)
+        if cid in cdr_defs:
+            layout = cdr.layout(cdr_defs[cid])
+            if layout is not None:
+                result.parts.setdefault(cid, []).append(_cdr_part(data, arr, a, b, times, layout, result))
+                continue
         if specs[cid] is not None:
             numeric.append((cid, times, a, b))
             continue
         result.parts.setdefault(cid, []).append(_parse(_slices(data, a, b), None, times, result))
     if numeric:
         _parse_numeric(data, numeric, specs, result)
+
+
+def _cdr_part(data: bytes, arr: np.ndarray, a: np.ndarray, b: np.ndarray, times: np.ndarray,
+              layout: cdr.CdrLayout, result: BatchResult) -> Part:
+    """A CDR channel's messages in one chunk as a float64 block: their records gathered back to back
+    (a strided view when they lie at a constant stride, as in our files; else one join) and viewed
+    through the layout. A message too short for the layout or with an unknown header is skipped and
+    counted (``undecodable``); the others are read."""
+    size = layout.size
+    ok = (b - a) >= size  # longer is allowed: another writer may pad the end to an alignment
+    last = arr.size - 1  # (clamped: a message too short to hold a header is already refused)
+    ok &= (arr[np.minimum(a, last)] == 0) & (arr[np.minimum(a + 1, last)] <= 1)  # CDR, either byte order
+    if not ok.all():
+        result.undecodable += int(ok.size - np.count_nonzero(ok))
+        a, times = a[ok], times[ok]
+    n = a.size
+    if n == 0:
+        return Part(times, values=np.empty((0, len(layout.names))))
+    stride = np.diff(a)
+    if n > 1 and int(stride.min()) == int(stride.max()) >= size:
+        raw = np.ascontiguousarray(np.lib.stride_tricks.as_strided(
+            arr[int(a[0]):], shape=(n, size), strides=(int(stride[0]), 1), writeable=False)).ravel()
+    elif n == 1:
+        raw = arr[int(a[0]):int(a[0]) + size]
+    else:
+        raw = np.frombuffer(b"".join([data[i:i + size] for i in a.tolist()]), np.uint8)
+    return Part(times, values=layout.block(raw))
 
 
 def _slices(data: bytes, a: np.ndarray, b: np.ndarray) -> list[bytes]:
@@ -415,7 +453,8 @@ def discover_channels(path: str, chunks: Sequence[ChunkInfo], known: set[int]) -
 
 
 def decode_batch(path: str, chunks: Sequence[ChunkInfo], specs: dict[int, tuple[str, ...] | None],
-                 start: int | None = None, end: int | None = None) -> BatchResult:
+                 start: int | None = None, end: int | None = None,
+                 cdr_defs: Mapping[int, str] | None = None) -> BatchResult:
     """Decode ``chunks`` of the file at ``path`` (a worker's task; chunks in file order).
 
     A damaged chunk is skipped and named in ``errors``; the others are decoded.
@@ -425,7 +464,7 @@ def decode_batch(path: str, chunks: Sequence[ChunkInfo], specs: dict[int, tuple[
     try:
         for info in chunks:
             try:
-                decode_chunk(fd, info, specs, start, end, result)
+                decode_chunk(fd, info, specs, start, end, result, cdr_defs)
             except ChunkError as exc:
                 result.errors.append(str(exc))
             result.done_chunks += 1

@@ -5,7 +5,9 @@ is and which channels it holds, so chunks holding none of the topics asked for a
 chunks outside ``[start, end)`` neither. The chunks that are needed are decoded in batches
 (:mod:`autopilot.log.chunks`), in worker processes on the available cores when there is enough to
 decode (parsing JSON holds the GIL, so threads do not help: bench/bench_logs.py measures both), and
-each numeric topic is assembled into preallocated numpy columns, one block per chunk.
+each numeric topic is assembled into preallocated numpy columns, one block per chunk. The 100 Hz
+topics are CDR (:mod:`autopilot.log.cdr`): their blocks are numpy views of the records, no parsing;
+older logs, whose every topic is JSON, are read as well.
 
 A file without a valid footer (a process killed mid-run, a copy cut short) is indexed by a linear
 scan of its records instead, and decoded the same way: every message of every chunk complete
@@ -26,11 +28,14 @@ from typing import Any
 import numpy as np
 from mcap.records import Channel, Schema
 
-from autopilot.log import encoding
+from autopilot.log import cdr, encoding
 from autopilot.log.chunks import BatchResult, Part, decode_batch, discover_channels
 from autopilot.log.index import MAGIC, ChunkInfo, LogIndex, read_index
 from autopilot.vocabulary.mission import MissionItem, Waypoint
 from autopilot.vocabulary.topics import (
+    CDR_MESSAGE_ENCODING,
+    CDR_SCHEMA_ENCODING,
+    MESSAGE_ENCODING,
     METADATA_RUN,
     METADATA_RUN_END,
     TOPIC_LOG,
@@ -339,23 +344,34 @@ class _Plan:
     chunks: list[ChunkInfo]
     specs: dict[int, tuple[str, ...] | None]
     kinds: dict[int, dict[str, str]]
+    cdr: dict[int, str] = field(default_factory=dict)  #: CDR channels: their ``.msg`` definition
 
 
 def _plan(index: LogIndex, topics: set[str] | None, start: int | None, end: int | None) -> _Plan:
     wanted = index.channel_ids(topics)
     specs: dict[int, tuple[str, ...] | None] = {}
     kinds: dict[int, dict[str, str]] = {}
+    definitions: dict[int, str] = {}
     for cid in wanted:
         ch = index.channels[cid]
-        numeric = numeric_fields(_schema_dict(index.schemas.get(ch.schema_id))) \
-            if ch.message_encoding == "json" else None
+        schema = index.schemas.get(ch.schema_id)
+        numeric = None
+        if ch.message_encoding == MESSAGE_ENCODING:
+            numeric = numeric_fields(_schema_dict(schema))
+        elif ch.message_encoding == CDR_MESSAGE_ENCODING and schema is not None \
+                and schema.encoding == CDR_SCHEMA_ENCODING:
+            text = bytes(schema.data).decode("utf-8", "replace")
+            layout = cdr.layout(text)
+            if layout is not None:
+                numeric = {n: layout.kind(n) for n in layout.names}
+                definitions[cid] = text
         specs[cid] = tuple(numeric) if numeric else None
         if numeric:
             kinds[cid] = numeric
     chunks = [c for c in index.chunks
               if (c.counts is None or any(c.counts.get(cid) for cid in wanted))
               and (start is None or c.end_time >= start) and (end is None or c.start_time < end)]
-    return _Plan(chunks, specs, kinds)
+    return _Plan(chunks, specs, kinds, definitions)
 
 
 def _batches(chunks: list[ChunkInfo], workers: int) -> list[list[ChunkInfo]]:
@@ -416,7 +432,7 @@ def _run_batches(path: Path, plan: _Plan, start: int | None, end: int | None, wo
     batches = _batches(plan.chunks, workers)
     if workers <= 1 or len(batches) <= 1:
         for batch in batches:
-            yield decode_batch(str(path), batch, plan.specs, start, end)
+            yield decode_batch(str(path), batch, plan.specs, start, end, plan.cdr)
             done += sum(c.compressed_size for c in batch)
             if progress is not None:
                 progress(done / total)
@@ -430,7 +446,8 @@ def _run_batches(path: Path, plan: _Plan, start: int | None, end: int | None, wo
         pending = iter(batches)
         try:
             for batch in pending:
-                window.append((batch, pool.submit(decode_batch, str(path), batch, plan.specs, start, end)))
+                window.append((batch, pool.submit(decode_batch, str(path), batch, plan.specs, start, end,
+                                                  plan.cdr)))
                 if len(window) < 3 * workers:
                     continue
                 head, fut = window.popleft()
@@ -683,7 +700,7 @@ def iter_batches(path: str | os.PathLike[str], topics: Iterable[str] | None = No
         need = sum(c.compressed_size for c in plan.chunks)
         workers = available_cores() if need >= PARALLEL_MIN_BYTES else 1
     for result in _run_batches(p, plan, start, end, workers, executor, progress):
-        asm = _Assembler(_Plan([], plan.specs, plan.kinds), start, end)
+        asm = _Assembler(_Plan([], plan.specs, plan.kinds, plan.cdr), start, end)
         for cid, parts in result.parts.items():
             for part in parts:
                 asm.add(cid, part)

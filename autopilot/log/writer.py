@@ -2,7 +2,8 @@
 
 The caller's side of :meth:`RunLogger.log` only checks the topic name, reads the clock and appends
 to a bounded queue: it never blocks and never does I/O; when the queue is full the message is
-counted as dropped. A writer thread encodes the payloads (JSON), writes them in small compressed
+counted as dropped. A writer thread encodes the payloads (JSON, or CDR for the flat numeric 100 Hz
+topics: ``autopilot.log.cdr``), writes them in small compressed
 chunks and closes a chunk at least every ``flush_interval`` seconds, so that a process killed with
 SIGKILL leaves a file whose every message older than about ``flush_interval`` + a poll period is on
 disk (the reader recovers them from a file without footer). ``close()`` drains the queue, writes
@@ -38,14 +39,13 @@ from typing import IO, Any
 from mcap.writer import __version__ as mcap_version
 
 from autopilot import __version__
-from autopilot.log import encoding
+from autopilot.log import cdr, encoding
 from autopilot.log.mcapfile import McapFile
 from autopilot.log.payloads import log_record
 from autopilot.vocabulary.topics import (
-    MESSAGE_ENCODING,
+    CDR_MESSAGE_ENCODING,
     METADATA_RUN,
     METADATA_RUN_END,
-    SCHEMA_ENCODING,
     TOPIC_LOG,
     TOPICS,
     LogLevel,
@@ -161,6 +161,15 @@ def run_metadata(start_time_ns: int, scenario: str | None = None,
     return md
 
 
+def _encoder(t: Topic) -> Any:
+    """``encode(payload) -> bytes`` for a topic: its CDR layout's packer, or JSON."""
+    if t.message_encoding == CDR_MESSAGE_ENCODING:
+        layout = cdr.layout(t.ros2_definition)
+        assert layout is not None, f"{t.name}: the vocabulary's definition is not a flat message"
+        return layout.pack
+    return encoding.encode
+
+
 class RunLogger:
     """The MCAP recorder of one run. Use as a context manager, or call :meth:`close`.
 
@@ -188,6 +197,7 @@ class RunLogger:
         if flush_interval <= 0:
             raise ValueError("flush_interval must be > 0 s")
         self._topics = dict(topics)
+        self._encoders = {name: _encoder(t) for name, t in self._topics.items()}
         self.start_time_ns = time.time_ns()
         self._fh: IO[bytes]
         if path is not None:
@@ -311,7 +321,7 @@ class RunLogger:
             self._drop()
             return
         try:
-            data = encoding.encode(payload)
+            data = self._encoders[topic](payload)
         except (TypeError, ValueError, OverflowError) as exc:
             self._error(f"{topic}: payload not encodable: {exc}")
             return
@@ -325,7 +335,7 @@ class RunLogger:
                 self._error(f"{topic}: log time must be an integer of ns in [0, 2**64)")
                 return
         if self._validators is not None:
-            self._check(topic, data)
+            self._check(topic, payload)
         try:
             self._mcap.add_message(self._channels.get(topic) or self._register(topic), log_time_ns, data)
         except OSError as exc:
@@ -339,12 +349,12 @@ class RunLogger:
         schema_id = self._schemas.get(key)
         if schema_id is None:
             schema_id = self._schemas[key] = self._mcap.register_schema(
-                t.schema_name, SCHEMA_ENCODING, t.schema_bytes)
-        channel = self._mcap.register_channel(topic, MESSAGE_ENCODING, schema_id)
+                t.schema_name, t.schema_encoding, t.schema_bytes)
+        channel = self._mcap.register_channel(topic, t.message_encoding, schema_id)
         self._channels = {**self._channels, topic: channel}  # replaced, not mutated: stats() reads it
         return channel
 
-    def _check(self, topic: str, data: bytes) -> None:
+    def _check(self, topic: str, payload: Any) -> None:
         import jsonschema  # only with validate=True
 
         assert self._validators is not None
@@ -352,7 +362,8 @@ class RunLogger:
         if validator is None:
             schema = self._topics[topic].schema
             validator = self._validators[topic] = jsonschema.validators.validator_for(schema)(schema)
-        error = jsonschema.exceptions.best_match(validator.iter_errors(encoding.decode(data)))
+        # The payload as JSON would carry it (numpy values made Python ones, NaN null), whatever the encoding.
+        error = jsonschema.exceptions.best_match(validator.iter_errors(encoding.decode(encoding.encode(payload))))
         if error is not None:
             self._stats.invalid += 1
             if self._stats.first_error is None:

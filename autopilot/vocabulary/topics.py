@@ -23,9 +23,14 @@ from enum import IntEnum
 from functools import cached_property
 from typing import Any
 
-#: MCAP encodings of every channel (Foxglove's JSON conventions).
+#: MCAP encodings of the JSON channels (Foxglove's JSON conventions).
 MESSAGE_ENCODING = "json"
 SCHEMA_ENCODING = "jsonschema"
+#: MCAP encodings of the binary channels: ROS 2's CDR with a ``.msg`` definition (Foxglove reads both).
+CDR_MESSAGE_ENCODING = "cdr"
+CDR_SCHEMA_ENCODING = "ros2msg"
+#: ROS 2 type of each JSON type a CDR topic may hold.
+ROS2_TYPES = {"number": "float64", "integer": "int64", "boolean": "bool"}
 
 #: Names of the MCAP metadata records the recorder writes.
 METADATA_RUN = "rov-l1.run"  #: at the start: versions, scenario, plant parameters, caller's extras
@@ -109,6 +114,17 @@ class Topic:
     fields: tuple[Field, ...]
     #: The complete JSON schema when it is someone else's (foxglove.Log); else generated from fields.
     fixed_schema: Mapping[str, Any] | None = field(default=None, compare=False)
+    #: ``json`` (default) or ``cdr``: the flat numeric 100 Hz topics are CDR, read with no parsing.
+    message_encoding: str = MESSAGE_ENCODING
+
+    def __post_init__(self) -> None:
+        if self.message_encoding not in (MESSAGE_ENCODING, CDR_MESSAGE_ENCODING):
+            raise ValueError(f"topic {self.name}: unknown message encoding {self.message_encoding!r}")
+        if self.message_encoding == CDR_MESSAGE_ENCODING:
+            odd = [f.name for f in self.fields if f.type not in ROS2_TYPES]
+            if odd:
+                raise ValueError(f"topic {self.name}: a CDR topic holds only numbers, integers and booleans, "
+                                 f"not {', '.join(odd)}")
 
     @cached_property
     def schema(self) -> dict[str, Any]:
@@ -123,10 +139,27 @@ class Topic:
             "required": [f.name for f in self.fields],
         }
 
+    @property
+    def schema_encoding(self) -> str:
+        """The MCAP schema encoding: ``jsonschema`` for JSON channels, ``ros2msg`` for CDR ones."""
+        return CDR_SCHEMA_ENCODING if self.message_encoding == CDR_MESSAGE_ENCODING else SCHEMA_ENCODING
+
     @cached_property
     def schema_bytes(self) -> bytes:
-        """The schema as stored in the MCAP Schema record."""
+        """The schema as stored in the MCAP Schema record (JSON schema, or ROS 2 ``.msg`` text)."""
+        if self.message_encoding == CDR_MESSAGE_ENCODING:
+            return self.ros2_definition.encode()
         return json.dumps(self.schema, separators=(",", ":")).encode()
+
+    @cached_property
+    def ros2_definition(self) -> str:
+        """The payload as a ROS 2 message definition (``.msg``): one ``type name`` line per field,
+        in declaration order (the CDR layout follows it), units and meaning as comments."""
+        lines = [f"# {self.doc}"]
+        for f in self.fields:
+            note = (f"[{f.unit}] " if f.unit else "") + f.doc
+            lines.append(f"{ROS2_TYPES.get(f.type, f.type)} {f.name}" + (f"  # {note}" if note else ""))
+        return "\n".join(lines) + "\n"
 
     @property
     def field_names(self) -> tuple[str, ...]:
@@ -208,7 +241,7 @@ _I, _N, _O = "inputs", "internals", "outputs"
 
 _TOPICS: tuple[Topic, ...] = (
     Topic(
-        TOPIC_TICK, "rov_l1.ControllerTick",
+        TOPIC_TICK, "rov_l1/msg/ControllerTick",
         "One control tick: the inputs given to DepthController.step, its internals and outputs",
         "every tick (LOOP_RATE_HZ, 100 Hz)",
         (
@@ -216,7 +249,7 @@ _TOPICS: tuple[Topic, ...] = (
             Field("t_sim", "number", "s", "Time of the tick on the controller clock (simulated time in SITL, "
                   "loop time since start in real time)", _I),
             Field("dt", "number", "s", "Step h passed to DepthController.step", _I),
-            Field("depth_meas", "number", "m", "Measured depth y_k, positive down; null = no valid reading",
+            Field("depth_meas", "number", "m", "Measured depth y_k, positive down; null (NaN) = no valid reading",
                   _I, nullable=True),
             Field("ref", "number", "m", "Reference depth r_k", _I),
             Field("ref_rate", "number", "m/s", "Reference rate ṙ_k", _I),
@@ -246,9 +279,10 @@ _TOPICS: tuple[Topic, ...] = (
             Field("saturated", "integer", doc="Saturation: -1 / 0 / +1, direction in which the thrusters "
                   "saturate", group=_O),
         ),
+        message_encoding=CDR_MESSAGE_ENCODING,
     ),
     Topic(
-        TOPIC_TRUTH, "rov_l1.SitlTruth", "The simulated plant's true state and forces (SITL runs only)",
+        TOPIC_TRUTH, "rov_l1/msg/SitlTruth", "The simulated plant's true state and forces (SITL runs only)",
         "every plant step (100 Hz)",
         (
             Field("t_sim", "number", "s", "Simulated time"),
@@ -261,6 +295,7 @@ _TOPICS: tuple[Topic, ...] = (
                   "positive down: negative for a positively buoyant vehicle"),
             Field("current", "number", "m/s", "Vertical water current velocity, positive down"),
         ),
+        message_encoding=CDR_MESSAGE_ENCODING,
     ),
     Topic(
         TOPIC_ARDUSUB, "rov_l1.ArduSubState", "The ArduSub emulator's flight-controller state (rov-sim ardusub only)",

@@ -15,9 +15,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 
-from autopilot.log import RunLogger, encoding, load_run
+from autopilot.log import RunLogger, load_run
 from autopilot.mavlink.intake import FrameIntake
 from autopilot.mavlink.wire import Encoder, mav
 from autopilot.replay import main, replay
@@ -30,6 +29,7 @@ from autopilot.vocabulary.params import defaults
 from autopilot.vocabulary.topics import TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
 from sim import cli as sim_cli
 from sim.sitl import SitlHardware
+from tests.mcap_reference import decoded_messages
 
 Edit = Callable[[str, int, dict[str, Any]], dict[str, Any] | None]
 
@@ -42,14 +42,12 @@ def rewrite(src: Path, dst: Path, edit: Edit | None = None, *, metadata: dict[st
     run = load_run(src)
     md = {**run.metadata, **(metadata or {})}
     counters: dict[str, int] = {}
-    with open(src, "rb") as fh, RunLogger(path=dst, threaded=False, metadata=md) as logger:
-        for _schema, channel, msg in make_reader(fh).iter_messages(log_time_order=False):
-            i = counters[channel.topic] = counters.get(channel.topic, -1) + 1
-            payload = encoding.decode(msg.data)
-            if edit is not None:
-                payload = edit(channel.topic, i, payload)
+    with RunLogger(path=dst, threaded=False, metadata=md) as logger:
+        for topic, log_time, decoded in decoded_messages(src):
+            i = counters[topic] = counters.get(topic, -1) + 1
+            payload = edit(topic, i, decoded) if edit is not None else decoded
             if payload is not None:
-                logger.log(channel.topic, payload, msg.log_time)
+                logger.log(topic, payload, log_time)
     return dst
 
 

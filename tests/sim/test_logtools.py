@@ -10,21 +10,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 
-from autopilot.log import RunLogger, encoding, load_run
+from autopilot.log import RunLogger, load_run
 from autopilot.vocabulary.topics import TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
 from sim import cli as sim_cli
 from sim.logtools import export_main, report_main
+from tests.mcap_reference import decoded_messages
 
 
 def rewrite(src: Path, dst: Path, keep: Callable[[str], bool]) -> Path:
     """Copy a log (same log times, payloads and metadata) without the topics ``keep`` refuses."""
     run = load_run(src)
-    with open(src, "rb") as fh, RunLogger(path=dst, threaded=False, metadata=dict(run.metadata)) as logger:
-        for _schema, channel, msg in make_reader(fh).iter_messages(log_time_order=False):
-            if keep(channel.topic):
-                logger.log(channel.topic, encoding.decode(msg.data), msg.log_time)
+    with RunLogger(path=dst, threaded=False, metadata=dict(run.metadata)) as logger:
+        for topic, log_time, payload in decoded_messages(src):
+            if keep(topic):
+                logger.log(topic, payload, log_time)
     return dst
 
 

@@ -6,21 +6,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 
-from autopilot.log import RunLogger, encoding, load_run
+from autopilot.log import RunLogger, load_run
 from autopilot.replay import main as replay_main
 from autopilot.vocabulary.topics import TOPIC_TICK, TOPIC_TRUTH
 from sim import cli as sim_cli
 from sim.whatif import main
+from tests.mcap_reference import decoded_messages
 
 
 def copy_with_metadata(src: Path, dst: Path, **metadata: object) -> Path:
     """The same messages (log times, payloads) under changed run metadata."""
     run = load_run(src)
-    with open(src, "rb") as fh, RunLogger(path=dst, threaded=False, metadata={**run.metadata, **metadata}) as lg:
-        for _schema, channel, msg in make_reader(fh).iter_messages(log_time_order=False):
-            lg.log(channel.topic, encoding.decode(msg.data), msg.log_time)
+    with RunLogger(path=dst, threaded=False, metadata={**run.metadata, **metadata}) as lg:
+        for topic, log_time, payload in decoded_messages(src):
+            lg.log(topic, payload, log_time)
     return dst
 
 

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 
 from autopilot.log import RunLogger, encoding, load_run
 from autopilot.log import chunks as chunks_mod
 from autopilot.log.index import read_index
 from autopilot.log.reader import iter_batches
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
+from tests.mcap_reference import decoded_messages
 
 T0 = 1_797_000_000_000_000_000
 N = 2000
@@ -53,9 +53,8 @@ def log(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def _mcap_reference(path: Path) -> dict[str, list[tuple[int, dict]]]:
     """Every message as the mcap package's own reader decodes it: topic → (log time, payload)."""
     out: dict[str, list[tuple[int, dict]]] = {}
-    with open(path, "rb") as fh:
-        for _schema, channel, msg in make_reader(fh).iter_messages(log_time_order=False):
-            out.setdefault(channel.topic, []).append((msg.log_time, encoding.decode(msg.data)))
+    for topic, log_time, payload in decoded_messages(path):
+        out.setdefault(topic, []).append((log_time, payload))
     return out
 
 
