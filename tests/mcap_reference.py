@@ -9,6 +9,7 @@ where the log had no value, as JSON logs wrote null).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Callable, Iterable, Iterator
@@ -19,6 +20,13 @@ from mcap.decoder import DecoderFactory
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
+
+from autopilot.vocabulary.topics import MESSAGE_ENCODING, TOPICS
+
+#: The vocabulary as logs written before the CDR topics had it: every topic JSON. Such logs must
+#: still read the same; the tests write them with ``RunLogger(topics=JSON_TOPICS)``.
+JSON_TOPICS = {name: dataclasses.replace(t, schema_name=t.schema_name.replace("/msg/", "."),
+                                         message_encoding=MESSAGE_ENCODING) for name, t in TOPICS.items()}
 
 
 class JsonDecoderFactory(DecoderFactory):

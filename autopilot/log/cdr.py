@@ -67,8 +67,10 @@ class CdrLayout:
     def pack(self, payload: Mapping[str, Any]) -> bytes:
         """The CDR record of ``payload`` (a dict with every field; extra keys are ignored).
 
-        None in a float field is written as NaN (what JSON logs wrote as null); an integral float in
-        an integer field is accepted. Anything else that does not fit raises :class:`CdrError`.
+        A float field that is None or absent is written as NaN (the log's "no value", which JSON logs
+        wrote as null): CDR has no absent field, and a tick without one diagnostic keeps the others.
+        An integral float in an integer field is accepted. Anything else that does not fit (an
+        integer or boolean missing, a string, a value out of range) raises :class:`CdrError`.
         """
         try:
             return self._struct.pack(HEADER_LE, *self._get(payload))
@@ -81,10 +83,10 @@ class CdrLayout:
             raise CdrError(f"a payload must be a mapping of field → value, not {type(payload).__name__}")
         out: list[Any] = []
         for name, typ in zip(self.names, self.types, strict=True):
-            if name not in payload:
-                raise CdrError(f"field {name} missing")
-            v = payload[name]
             code = _CODES[typ]
+            if name not in payload and code not in "df":
+                raise CdrError(f"field {name} ({typ}) missing")
+            v = payload.get(name)
             try:
                 if code in "df":
                     out.append(math.nan if v is None else float(v))

@@ -391,13 +391,15 @@ def topic(name: str) -> Topic:
 
 def markdown_tables() -> str:
     """The topic tables of docs/logs.md (the document embeds this text verbatim)."""
-    lines = ["| topic | schema | rate | fields [unit] |", "| --- | --- | --- | --- |"]
+    lines = ["| topic | schema | encoding | rate | fields [unit] |", "| --- | --- | --- | --- | --- |"]
     for t in _TOPICS:
         fields = ", ".join(f"`{f.name}`" + (f" [{f.unit}]" if f.unit else "") for f in t.fields)
-        lines.append(f"| `{t.name}` | `{t.schema_name}` | {t.rate} | {fields} |")
+        lines.append(f"| `{t.name}` | `{t.schema_name}` | {t.message_encoding} | {t.rate} | {fields} |")
     for t in _TOPICS:
         lines += ["", f"### `{t.name}` — `{t.schema_name}`", "", f"{t.doc}. Rate: {t.rate}.", ""]
         grouped = any(f.group for f in t.fields)
+        if t.message_encoding == CDR_MESSAGE_ENCODING:
+            lines += ["CDR (ROS 2 `.msg` types: number float64, integer int64, boolean bool; NaN where null).", ""]
         head = "| field | type | unit | " + ("group | " if grouped else "") + "meaning |"
         lines += [head, "| --- | --- | --- | " + ("--- | " if grouped else "") + "--- |"]
         for f in t.fields:

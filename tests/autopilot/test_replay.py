@@ -9,7 +9,7 @@ the stored LOOP_RATE_HZ.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -26,15 +26,16 @@ from autopilot.vehicle.vehicle import Vehicle
 from autopilot.vocabulary.mission import encode, paper_trajectory
 from autopilot.vocabulary.modes import Mode
 from autopilot.vocabulary.params import defaults
-from autopilot.vocabulary.topics import TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
+from autopilot.vocabulary.topics import TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH, TOPICS, Topic
 from sim import cli as sim_cli
 from sim.sitl import SitlHardware
-from tests.mcap_reference import decoded_messages
+from tests.mcap_reference import JSON_TOPICS, decoded_messages
 
 Edit = Callable[[str, int, dict[str, Any]], dict[str, Any] | None]
 
 
-def rewrite(src: Path, dst: Path, edit: Edit | None = None, *, metadata: dict[str, Any] | None = None) -> Path:
+def rewrite(src: Path, dst: Path, edit: Edit | None = None, *, metadata: dict[str, Any] | None = None,
+            topics: Mapping[str, Topic] = TOPICS) -> Path:
     """Copy a log message by message (same log times and metadata), through ``edit(topic, i, payload)``.
 
     ``edit`` returns the payload to write (changed or not) or None to drop it; ``i`` counts per topic.
@@ -42,7 +43,7 @@ def rewrite(src: Path, dst: Path, edit: Edit | None = None, *, metadata: dict[st
     run = load_run(src)
     md = {**run.metadata, **(metadata or {})}
     counters: dict[str, int] = {}
-    with RunLogger(path=dst, threaded=False, metadata=md) as logger:
+    with RunLogger(path=dst, threaded=False, metadata=md, topics=topics) as logger:
         for topic, log_time, decoded in decoded_messages(src):
             i = counters[topic] = counters.get(topic, -1) + 1
             payload = edit(topic, i, decoded) if edit is not None else decoded
@@ -246,8 +247,10 @@ def test_bad_files_exit_2_with_one_line(tmp_path: Path, short_log: Path,
     no_params = rewrite(short_log, tmp_path / "no-params.mcap",
                         lambda topic, i, p: None if topic == TOPIC_PARAMS else p)
     late = rewrite(short_log, tmp_path / "late.mcap", lambda topic, i, p: None if topic == TOPIC_TICK and i < 5 else p)
+    # (only a JSON log, as older versions wrote, can hold a string where a number belongs)
     garbled = rewrite(short_log, tmp_path / "garbled.mcap",
-                      lambda topic, i, p: {**p, "ref": "deep"} if topic == TOPIC_TICK and i == 10 else p)
+                      lambda topic, i, p: {**p, "ref": "deep"} if topic == TOPIC_TICK and i == 10 else p,
+                      topics=JSON_TOPICS)
     for path, message in [(tmp_path / "missing.mcap", "no such file"), (text, "not an MCAP file"),
                           (empty, "empty file"), (tmp_path, "directory"),
                           (params_only, "no /controller/tick"), (gap, "tick 299 is followed by tick 301"),

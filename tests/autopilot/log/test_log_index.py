@@ -16,7 +16,7 @@ from autopilot.log import chunks as chunks_mod
 from autopilot.log.index import read_index
 from autopilot.log.reader import iter_batches
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
-from tests.mcap_reference import decoded_messages
+from tests.mcap_reference import JSON_TOPICS, decoded_messages
 
 T0 = 1_797_000_000_000_000_000
 N = 2000
@@ -168,7 +168,8 @@ def test_a_damaged_chunk_is_skipped_and_named(log: Path, tmp_path: Path) -> None
 def test_a_record_off_the_schema_keeps_its_values(tmp_path: Path) -> None:
     """A tick with a string where a number belongs leaves the fast path for its chunk: nothing is lost."""
     path = tmp_path / "odd.mcap"
-    with RunLogger(path=path, threaded=False, chunk_size=2048) as logger:
+    # (a JSON tick, as logs before the CDR topics had it: a CDR log cannot hold a string there at all)
+    with RunLogger(path=path, threaded=False, chunk_size=2048, topics=JSON_TOPICS) as logger:
         for k in range(300):
             rec = _tick(k)
             if k == 150:

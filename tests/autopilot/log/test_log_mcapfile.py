@@ -60,8 +60,9 @@ def test_statistics_and_summary_match_the_messages(small_chunk_log) -> None:
     assert per_topic == {topic: len(times) for topic, times in exp.log_times.items()}
     for channel in summary.channels.values():
         schema = summary.schemas[channel.schema_id]
-        assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
-        assert schema.data == TOPICS[channel.topic].schema_bytes
+        t = TOPICS[channel.topic]
+        assert (channel.message_encoding, schema.encoding) == (t.message_encoding, t.schema_encoding)
+        assert schema.data == t.schema_bytes
     assert {m.name for m in summary.metadata_indexes} == {"rov-l1.run", "rov-l1.run_end"}
 
 

@@ -19,8 +19,13 @@ from autopilot.log import NotMcapError, RunLogger, load_run
 from autopilot.vocabulary import mission
 from autopilot.vocabulary.params import defaults
 from autopilot.vocabulary.topics import (
+    CDR_MESSAGE_ENCODING,
+    CDR_SCHEMA_ENCODING,
     MESSAGE_ENCODING,
+    ROS2_TYPES,
     SCHEMA_ENCODING,
+    TOPIC_ARDUSUB,
+    TOPIC_LINK,
     TOPIC_LOG,
     TOPIC_MAVLINK_IN,
     TOPIC_MAVLINK_OUT,
@@ -29,6 +34,7 @@ from autopilot.vocabulary.topics import (
     TOPICS,
     LogLevel,
 )
+from tests.mcap_reference import JSON_TOPICS, decoded_messages
 
 
 def _is_commit_of_this_checkout(commit: str) -> bool:
@@ -45,10 +51,13 @@ def _is_commit_of_this_checkout(commit: str) -> bool:
     return kind.stdout.strip() == "commit"
 
 
-@pytest.mark.parametrize(("threaded", "compression"), [(True, "zstd"), (False, "zstd"), (True, "lz4"),
-                                                       (False, "none")])
-def test_full_run_reads_back_exactly(run_writer, threaded: bool, compression: str) -> None:
-    exp = run_writer(threaded=threaded, compression=compression, validate=True)
+@pytest.mark.parametrize(("threaded", "compression", "vocabulary"),
+                         [(True, "zstd", "cdr"), (False, "zstd", "cdr"), (True, "lz4", "cdr"), (False, "none", "cdr"),
+                          (True, "zstd", "json"), (False, "none", "json")])
+def test_full_run_reads_back_exactly(run_writer, threaded: bool, compression: str, vocabulary: str) -> None:
+    """Also for logs of every topic JSON (as written before the 100 Hz topics became CDR)."""
+    topics = JSON_TOPICS if vocabulary == "json" else TOPICS
+    exp = run_writer(threaded=threaded, compression=compression, validate=True, topics=topics)
     total = sum(len(v) for v in exp.payloads.values())
     assert (exp.stats.written, exp.stats.dropped, exp.stats.errors, exp.stats.invalid) == (total, 0, 0, 0)
 
@@ -60,8 +69,14 @@ def test_full_run_reads_back_exactly(run_writer, threaded: bool, compression: st
         assert len(data) == len(payloads), name
         assert data.log_time_ns.tolist() == exp.log_times[name], name
         name_, enc, sdata = run.schemas[name]
-        assert (name_, enc, sdata) == (TOPICS[name].schema_name, SCHEMA_ENCODING, TOPICS[name].schema_bytes)
-        assert run.message_encodings[name] == MESSAGE_ENCODING
+        t = topics[name]
+        assert (name_, enc, sdata) == (t.schema_name, t.schema_encoding, t.schema_bytes)
+        assert run.message_encodings[name] == t.message_encoding
+    if vocabulary == "cdr":  # the 100 Hz topics are ROS 2 messages, the others Foxglove JSON
+        assert {n for n, e in run.message_encodings.items() if e == CDR_MESSAGE_ENCODING} == {TOPIC_TICK, TOPIC_TRUTH}
+        assert {run.schemas[n][1] for n in (TOPIC_TICK, TOPIC_TRUTH)} == {CDR_SCHEMA_ENCODING}
+    assert {run.schemas[n][1] for n in run.topics if run.message_encodings[n] == MESSAGE_ENCODING} \
+        == {SCHEMA_ENCODING}
 
     # Numeric signals come back bit for bit, NaN (sensor dropout) included.
     n_ticks = exp.n_ticks
@@ -98,8 +113,11 @@ def test_full_run_reads_back_exactly(run_writer, threaded: bool, compression: st
 
 
 def test_every_message_validates_against_the_schema_stored_in_the_file(run_writer) -> None:
-    run = load_run(run_writer().path)
+    path = run_writer().path
+    run = load_run(path)
     for name, data in run.topics.items():
+        if run.message_encodings[name] == CDR_MESSAGE_ENCODING:
+            continue  # below: decoded by the MCAP project's ROS 2 decoder from the file's own definition
         schema = run.topic(name).schema
         assert schema is not None
         cls = jsonschema.validators.validator_for(schema)
@@ -107,10 +125,22 @@ def test_every_message_validates_against_the_schema_stored_in_the_file(run_write
         validator = cls(schema)
         for rec in data.records:
             validator.validate(rec)
+    kinds = {"float64": float, "int64": int, "bool": bool}
+    decoded = {TOPIC_TICK: 0, TOPIC_TRUTH: 0}
+    for topic, _t, payload in decoded_messages(path, decoded):
+        declared = TOPICS[topic].fields
+        assert list(payload) == [f.name for f in declared], topic
+        for f in declared:
+            v = payload[f.name]
+            assert (v is None and f.type == "number") or type(v) is kinds[ROS2_TYPES[f.type]], (topic, f.name)
+        # ... and the same payload validates against the vocabulary's JSON schema
+        jsonschema.validate(payload, TOPICS[topic].schema)
+        decoded[topic] += 1
+    assert decoded == {TOPIC_TICK: len(run.topic(TOPIC_TICK)), TOPIC_TRUTH: len(run.topic(TOPIC_TRUTH))}
     # A payload that breaks the schema is caught by the same validator (the check can fail).
     bad = dict(run.topic(TOPIC_TICK).records[0], mode="AUTO")
     with pytest.raises(jsonschema.ValidationError):
-        jsonschema.validate(bad, run.topic(TOPIC_TICK).schema)
+        jsonschema.validate(bad, TOPICS[TOPIC_TICK].schema)
 
 
 def test_raw_mavlink_frames_parse_back_to_the_logged_message(run_writer) -> None:
@@ -127,9 +157,24 @@ def test_raw_mavlink_frames_parse_back_to_the_logged_message(run_writer) -> None
 
 def test_validate_counts_payloads_that_break_their_schema(tmp_path: Path) -> None:
     with RunLogger(tmp_path, validate=True, threaded=False) as logger:
-        logger.log(TOPIC_TRUTH, {"t_sim": 0.0, "z": "deep"})
-    assert logger.stats.invalid == 1 and "/sitl/truth" in (logger.stats.first_error or "")
-    assert logger.stats.written == 1  # still recorded: a log keeps what happened
+        logger.log(TOPIC_LINK, {"link": "udp", "packets_in": "many"})
+    assert logger.stats.invalid == 1 and "/link" in (logger.stats.first_error or "")
+    assert logger.stats.written == 1  # still recorded: a JSON log keeps what happened
+
+
+def test_a_value_a_cdr_topic_cannot_hold_is_an_error_that_names_the_field(tmp_path: Path) -> None:
+    truth = {"t_sim": 0.0, "z": 1.0, "w": 0.0, "thrust1": 0.0, "thrust2": 0.0, "disturbance_force": 0.0,
+             "buoyancy": -0.3, "current": 0.0}
+    with RunLogger(tmp_path, threaded=False) as logger:
+        logger.log(TOPIC_TRUTH, dict(truth, z="deep"))
+        logger.log(TOPIC_TICK, {"t_sim": 0.0})  # the tick counter (int64) missing
+        logger.log(TOPIC_TRUTH, {"t_sim": 1.0, "z": 2.0})  # floats absent: written as NaN ("no value")
+        logger.log(TOPIC_TRUTH, dict(truth, t_sim=2.0))
+    assert logger.stats.errors == 2 and logger.stats.written == 2
+    assert "/sitl/truth" in (logger.stats.first_error or "") and "field z" in (logger.stats.first_error or "")
+    got = load_run(logger.path).topic(TOPIC_TRUTH)
+    assert got.t_sim.tolist() == [1.0, 2.0] and got.z.tolist() == [2.0, 1.0]
+    assert np.isnan(got.w[0]) and got.w[1] == 0.0
 
 
 def test_unencodable_payload_is_counted_and_the_run_goes_on(tmp_path: Path) -> None:
@@ -196,12 +241,17 @@ def test_logging_after_close_is_refused(tmp_path: Path) -> None:
     assert logger.close().dropped == 1  # close is idempotent
 
 
-def test_non_finite_numbers_are_null_in_the_file_and_nan_when_read(tmp_path: Path) -> None:
+def test_non_finite_numbers_are_null_in_json_nan_and_inf_in_cdr(tmp_path: Path) -> None:
     with RunLogger(tmp_path, threaded=False) as logger:
         logger.log(TOPIC_TRUTH, {"t_sim": 0.0, "z": math.inf, "w": math.nan, "current": np.float32(0.5)})
-    truth = load_run(logger.path).topic(TOPIC_TRUTH)
-    assert truth.records[0]["z"] is None and truth.records[0]["w"] is None
-    assert np.isnan(truth.z[0]) and np.isnan(truth.w[0]) and truth.current[0] == 0.5
+        logger.log(TOPIC_ARDUSUB, {"t_sim": 0.0, "u": math.inf, "volts": math.nan, "pwm5": np.float32(0.5)})
+    run = load_run(logger.path)
+    truth = run.topic(TOPIC_TRUTH)  # CDR: the doubles as they were
+    assert truth.z[0] == math.inf and np.isnan(truth.w[0]) and truth.current[0] == 0.5
+    assert truth.records[0]["w"] is None  # records say "no value" as JSON did
+    state = run.topic(TOPIC_ARDUSUB)  # JSON has no NaN or infinity: null, read back as NaN
+    assert state.records[0]["u"] is None and state.records[0]["volts"] is None
+    assert np.isnan(state.u[0]) and np.isnan(state.volts[0]) and state.pwm5[0] == 0.5
 
 
 def test_a_file_that_is_not_mcap_gets_a_clear_error(tmp_path: Path) -> None:

@@ -1,17 +1,24 @@
-"""The log vocabulary: valid JSON schemas that follow Foxglove's conventions, documented in docs/logs.md."""
+"""The log vocabulary: JSON schemas and ROS 2 definitions that Foxglove reads, documented in docs/logs.md."""
 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from types import SimpleNamespace
 
 import jsonschema
 import pytest
 from mcap.reader import make_reader
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
-from autopilot.log import RunLogger, log_record, tick_record
+from autopilot.log import RunLogger, cdr, log_record, tick_record
 from autopilot.vocabulary.topics import (
+    CDR_MESSAGE_ENCODING,
+    MESSAGE_ENCODING,
+    ROS2_TYPES,
+    TOPIC_LINK,
     TOPIC_LOG,
     TOPIC_MAVLINK_IN,
     TOPIC_TICK,
@@ -31,8 +38,26 @@ def test_every_schema_is_a_valid_object_schema_titled_with_its_name(name: str) -
     jsonschema.Draft202012Validator.check_schema(t.schema)
     assert t.schema["type"] == "object"  # Foxglove requires an object schema
     assert t.schema["title"] == t.schema_name
-    assert json.loads(t.schema_bytes) == t.schema
+    if t.message_encoding == MESSAGE_ENCODING:
+        assert json.loads(t.schema_bytes) == t.schema
     assert set(t.schema["properties"]) == set(t.field_names)
+
+
+@pytest.mark.parametrize("name", [n for n, t in TOPICS.items() if t.message_encoding == CDR_MESSAGE_ENCODING])
+def test_a_cdr_topics_definition_is_a_ros2_message_of_its_fields(name: str) -> None:
+    t = TOPICS[name]
+    assert re.fullmatch(r"rov_l1/msg/[A-Z][A-Za-z0-9]*", t.schema_name)  # ROS 2's package/msg/Type
+    layout = cdr.layout(t.schema_bytes.decode())
+    assert layout is not None and layout.names == t.field_names
+    assert layout.types == tuple(ROS2_TYPES[f.type] for f in t.fields)
+    # The MCAP project's own ROS 2 decoder (what Foxglove does) reads a record of that definition.
+    schema = Schema(id=1, name=t.schema_name, encoding=t.schema_encoding, data=t.schema_bytes)
+    decode = Ros2DecoderFactory().decoder_for(t.message_encoding, schema)
+    assert decode is not None
+    values = {f.name: (k if f.type == "integer" else k % 2 == 1 if f.type == "boolean" else k / 7)
+              for k, f in enumerate(t.fields)}
+    msg = decode(layout.pack(values))
+    assert {n: getattr(msg, n) for n in t.field_names} == values
 
 
 def test_the_log_topic_uses_foxgloves_log_schema() -> None:
@@ -56,19 +81,21 @@ def test_binary_data_is_base64_as_foxglove_expects() -> None:
     assert raw["type"] == "string" and raw["contentEncoding"] == "base64"
 
 
-def test_channels_in_a_file_carry_foxgloves_json_encodings(tmp_path: Path) -> None:
+def test_channels_in_a_file_carry_encodings_foxglove_reads(tmp_path: Path) -> None:
     with RunLogger(tmp_path) as logger:
         logger.event("hello")
-        logger.log(TOPIC_TICK, {})
+        logger.log(TOPIC_TICK, {f: 0 for f in TOPICS[TOPIC_TICK].field_names})
+        logger.log(TOPIC_LINK, {"link": "udp"})
     with open(logger.path, "rb") as fh:
         summary = make_reader(fh).get_summary()
     assert summary is not None
+    found = {}
     for channel in summary.channels.values():
         schema = summary.schemas[channel.schema_id]
-        assert channel.message_encoding == "json"
-        assert schema.encoding == "jsonschema"
-        assert schema.name == TOPICS[channel.topic].schema_name
-    assert {s.name for s in summary.schemas.values()} == {"foxglove.Log", "rov_l1.ControllerTick"}
+        found[channel.topic] = (channel.message_encoding, schema.encoding, schema.name)
+    assert found == {TOPIC_LOG: ("json", "jsonschema", "foxglove.Log"),
+                     TOPIC_TICK: ("cdr", "ros2msg", "rov_l1/msg/ControllerTick"),
+                     TOPIC_LINK: ("json", "jsonschema", "rov_l1.LinkStats")}
 
 
 def test_mav_severity_maps_to_foxglove_levels() -> None:
