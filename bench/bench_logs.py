@@ -7,7 +7,8 @@ scenario, and the same scenario stretched to 3600 s; kept in DIR for the next ru
 each pair measured in the same run (the machine is shared, so the ratios are what count):
 
 1. decompressing every chunk (zstd, one thread and two) vs ``load_run`` of the whole log
-   (worker processes, the default; threads; one process): seconds and ratio;
+   (worker processes, the default; threads; one process): seconds and ratio; then the same for a
+   copy of the log written as older versions did (every topic JSON), to show what CDR gained;
 2. peak memory of ``load_run`` (resident set above the process's size before the call, and of the
    worker processes) vs the bytes of the decoded arrays;
 3. ``rovgcs replay``'s data path: from nothing to the first telemetry batch posted to the
@@ -51,7 +52,7 @@ def make_logs(out: Path, seconds: float) -> tuple[Path, Path]:
                          .replace("hold_s = 59.0", f"hold_s = {seconds - 1:.1f}")
                          .replace('name = "step"', f'name = "step-{int(seconds)}s"'))
     logs = []
-    for name, scenario in ((f"long-{int(seconds)}s", str(long_toml)), ("minute", "step")):
+    for name, scenario in ((f"long-{int(seconds)}s-cdr", str(long_toml)), ("minute-cdr", "step")):
         log = out / name / "run.mcap"
         if not log.exists():
             print(f"generating {log} (rov-sim run {scenario}) …", flush=True)
@@ -59,6 +60,29 @@ def make_logs(out: Path, seconds: float) -> tuple[Path, Path]:
                            stdout=subprocess.DEVNULL)
         logs.append(log)
     return logs[0], logs[1]
+
+
+def json_copy(src: Path) -> Path:
+    """The same run written as logs were before the CDR topics (every topic JSON), kept beside ``src``."""
+    from autopilot.log import RunLogger, load_run
+    from autopilot.log.reader import iter_batches
+    from autopilot.vocabulary.topics import all_json
+
+    dst = src.with_name("run-json.mcap")
+    if dst.exists():
+        return dst
+    print(f"generating {dst} (the same messages, every topic JSON) …", flush=True)
+    meta = load_run(src, topics=["/params"]).metadata
+    tmp = dst.with_suffix(".part")
+    tmp.unlink(missing_ok=True)
+    with RunLogger(path=tmp, threaded=False, topics=all_json(), metadata=meta) as logger:
+        for piece in iter_batches(src):
+            merged = sorted((t, name, rec) for name, data in piece.items()
+                            for t, rec in zip(data.log_time_ns.tolist(), data.records, strict=True))
+            for t, name, rec in merged:
+                logger.log(name, rec, t)
+    tmp.rename(dst)
+    return dst
 
 
 def decompress_all(path: Path, threads: int = 1) -> float:
@@ -264,6 +288,14 @@ def section_read(long_log: Path, index: Any, repeat: int) -> None:
           f"({lp / dec1:.1f}x the 1-thread one)")
     print(f"   load_run, 2 threads:                  {lt:.2f} s = {lt / dec:.1f}x ({lt / dec1:.1f}x)")
     print(f"   load_run, 1 process:                  {l1:.2f} s = {l1 / dec:.1f}x ({l1 / dec1:.1f}x)")
+    legacy = json_copy(long_log)
+    rounds = rounds_of({"dec": lambda: decompress_all(legacy, 1), "lp": lambda: timed_load(legacy),
+                        "cdr": lambda: timed_load(long_log)}, repeat)
+    print(f"   the same log with every topic JSON (as before the CDR topics; "
+          f"{legacy.stat().st_size / 1e6:.1f} MB against {long_log.stat().st_size / 1e6:.1f} MB):")
+    print(f"     decompress {rounds['dec']:.2f} s; load_run {rounds['lp']:.2f} s = "
+          f"{rounds['lp'] / rounds['dec']:.1f}x its decompress; CDR log in the same rounds {rounds['cdr']:.2f} s: "
+          f"{rounds['lp'] / rounds['cdr']:.1f}x faster")
     only_tick = best(lambda: timed_load(long_log, topics=["/controller/tick"]), repeat)
     params_only = best(lambda: timed_load(long_log, topics=["/params"]), repeat)
     end = index.start_time + 60 * 10**9 if index.start_time is not None else None

@@ -12,7 +12,6 @@ receives every tick (``/controller/tick``) and the plant's truth (``/sitl/truth`
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -171,16 +170,12 @@ def _log_start(logger: Any, scenario: Scenario, controller: str, p: Mapping[str,
                                      name="sim", time_ns=t0_ns), t0_ns)
 
 
-def _finite(x: float) -> float | None:
-    return x if math.isfinite(x) else None
-
-
 def _log_tick(logger: Any, k: int, t: float, h: float, inp: ControlInputs, out: Any, world: World,
               t0_ns: int, events: list[tuple[float, str]], ev_i: int) -> int:
     ns = t0_ns + round(t * 1e9)
     plant = world.plant
     logger.log(TOPIC_TICK, {
-        "tick": k, "t_sim": t, "dt": h, "depth_meas": _finite(inp.depth), "ref": inp.ref,
+        "tick": k, "t_sim": t, "dt": h, "depth_meas": inp.depth, "ref": inp.ref,
         "ref_rate": inp.ref_rate, "roll": inp.roll, "pitch": inp.pitch, "active": inp.active,
         "mode": _AUTO, "armed": True, "params_version": 1,
         "z_obs": out.z_obs, "w_obs": out.w_obs, "z_hat": out.z_hat, "w_hat": out.w_hat,

@@ -9,7 +9,6 @@ where the log had no value, as JSON logs wrote null).
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 from collections.abc import Callable, Iterable, Iterator
@@ -21,12 +20,11 @@ from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
-from autopilot.vocabulary.topics import MESSAGE_ENCODING, TOPICS
+from autopilot.vocabulary.topics import all_json
 
 #: The vocabulary as logs written before the CDR topics had it: every topic JSON. Such logs must
 #: still read the same; the tests write them with ``RunLogger(topics=JSON_TOPICS)``.
-JSON_TOPICS = {name: dataclasses.replace(t, schema_name=t.schema_name.replace("/msg/", "."),
-                                         message_encoding=MESSAGE_ENCODING) for name, t in TOPICS.items()}
+JSON_TOPICS = all_json()
 
 
 class JsonDecoderFactory(DecoderFactory):

@@ -23,7 +23,7 @@ import functools
 import math
 import operator
 import struct
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -61,21 +61,31 @@ class CdrLayout:
 
     # --- writing ------------------------------------------------------------------------------
     @functools.cached_property
-    def _get(self) -> Any:
-        return operator.itemgetter(*self.names) if len(self.names) > 1 else (lambda p: (p[self.names[0]],))
+    def pack(self) -> Callable[[Mapping[str, Any]], bytes]:
+        """``pack(payload) -> bytes``: see :meth:`pack_payload`; a closure, as it runs for every message."""
+        spack = self._struct.pack
+        get = operator.itemgetter(*self.names) if len(self.names) > 1 else (lambda p: (p[self.names[0]],))
+        slow = self._coerced
 
-    def pack(self, payload: Mapping[str, Any]) -> bytes:
+        def pack(payload: Mapping[str, Any]) -> bytes:
+            try:
+                return spack(HEADER_LE, *get(payload))
+            except (struct.error, KeyError, TypeError, IndexError):
+                return spack(HEADER_LE, *slow(payload))
+
+        pack.__doc__ = self.pack_payload.__doc__
+        return pack
+
+    def pack_payload(self, payload: Mapping[str, Any]) -> bytes:
         """The CDR record of ``payload`` (a dict with every field; extra keys are ignored).
 
         A float field that is None or absent is written as NaN (the log's "no value", which JSON logs
         wrote as null): CDR has no absent field, and a tick without one diagnostic keeps the others.
-        An integral float in an integer field is accepted. Anything else that does not fit (an
+        An integral float in an integer field is accepted; a boolean field takes the value's truth
+        (as ``bool()`` does, which the payload builders apply). Anything else that does not fit (an
         integer or boolean missing, a string, a value out of range) raises :class:`CdrError`.
         """
-        try:
-            return self._struct.pack(HEADER_LE, *self._get(payload))
-        except (struct.error, KeyError, TypeError, IndexError):
-            return self._struct.pack(HEADER_LE, *self._coerced(payload))
+        return self.pack(payload)
 
     def _coerced(self, payload: Mapping[str, Any]) -> list[Any]:
         """The slow path of :meth:`pack`: each value converted on its own, or the reason it cannot be."""

@@ -1,17 +1,22 @@
 """The MCAP log vocabulary: topic names, their fields (units, meaning) and JSON schemas, declared once.
 
 The recorder (``autopilot.log``), the reader, replay, reports and the ground station all take topic
-names and field names from here. Every channel is JSON with a JSON Schema, following Foxglove's
+names and field names from here. Channels are JSON with a JSON Schema, following Foxglove's
 conventions (message encoding ``json``, schema encoding ``jsonschema``, schema name = the schema's
-``title``, binary data as base64 strings with ``"contentEncoding": "base64"``), so Foxglove opens a
-log as it is. Events use Foxglove's own ``foxglove.Log`` schema so that its Log panel shows them.
+``title``, binary data as base64 strings with ``"contentEncoding": "base64"``), except the flat
+numeric 100 Hz topics, which are ROS 2 messages (message encoding ``cdr``, schema encoding
+``ros2msg``, the ``.msg`` text generated from the fields: :attr:`Topic.ros2_definition`) so that
+they are read without parsing; Foxglove opens both as they are. Every topic also keeps its JSON
+schema (:attr:`Topic.schema`): the shape of the payload a caller logs, whatever the encoding.
+Events use Foxglove's own ``foxglove.Log`` schema so that its Log panel shows them.
 
 To add a topic: declare a :class:`Topic` with its :class:`Field` rows in ``_TOPICS`` below (and a
 ``TOPIC_*`` constant for its name), then regenerate the tables of ``docs/logs.md`` with
 ``python -m autopilot.vocabulary.topics`` (a test checks that the document matches this module).
 
 Numbers that are not finite (NaN, ±inf) cannot travel in JSON: the recorder writes them as ``null``
-and the reader turns ``null`` back into NaN. Fields that may legitimately be NaN are ``nullable``.
+and the reader turns ``null`` back into NaN (CDR keeps them as they are). Fields that may
+legitimately be NaN are ``nullable``.
 """
 
 from __future__ import annotations
@@ -376,6 +381,16 @@ _TOPICS: tuple[Topic, ...] = (
 )
 
 TOPICS: Mapping[str, Topic] = {t.name: t for t in _TOPICS}
+
+
+def all_json(topics: Mapping[str, Topic] = TOPICS) -> dict[str, Topic]:
+    """The vocabulary as logs written before the CDR topics had it: every topic JSON (schema names in
+    the dotted form). ``RunLogger(topics=all_json())`` writes such a log; the tests and benchmarks use
+    it to check that older logs still read, and what the CDR topics gained."""
+    import dataclasses
+
+    return {name: dataclasses.replace(t, schema_name=t.schema_name.replace("/msg/", "."),
+                                      message_encoding=MESSAGE_ENCODING) for name, t in topics.items()}
 
 
 def topic(name: str) -> Topic:
