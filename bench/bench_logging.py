@@ -61,9 +61,16 @@ def truth(k: int, z: float) -> dict[str, float]:
 
 
 def bench_encoding(payloads: list[dict[str, Any]]) -> None:
+    from autopilot.log import cdr
+    from autopilot.vocabulary.topics import TOPIC_TICK, TOPICS
+
+    layout = cdr.layout(TOPICS[TOPIC_TICK].ros2_definition)
+    assert layout is not None
     size = len(encoding.encode(payloads[0]))
-    print(f"1. /controller/tick payload: {size} B of JSON, encoder in use: {encoding.ENCODER}")
-    for name, fn in [(encoding.ENCODER, encoding.encode), ("json (stdlib)", encoding._encode_stdlib)]:
+    print(f"1. /controller/tick payload: {layout.size} B of CDR (what is written), {size} B of JSON "
+          f"(older logs), JSON encoder: {encoding.ENCODER}")
+    for name, fn in [("CDR", layout.pack), (encoding.ENCODER, encoding.encode),
+                     ("json (stdlib)", encoding._encode_stdlib)]:
         best = math.inf
         for _ in range(3):
             t = time.perf_counter()

@@ -188,7 +188,7 @@ def layout(definition: str) -> CdrLayout | None:
         names.append(name)
         types.append(typ)
         offsets.append(4 + pos)
-        formats.append("<" + ("u1" if code == "?" else code.replace("q", "i8").replace("Q", "u8")))
+        formats.append("?" if code == "?" else "<" + code.replace("q", "i8").replace("Q", "u8"))
         fmt.append(code)
         pos += size
     s = struct.Struct("".join(fmt))

@@ -58,7 +58,8 @@ class Part:
     """The messages of one channel in one chunk (or batch of chunks), in file order."""
 
     times: np.ndarray  #: int64 log times, ns
-    values: np.ndarray | None = None  #: float64, messages × fields (numeric fast path)
+    #: numeric fast path: float64 messages × fields (JSON), or the CDR records (a structured array)
+    values: np.ndarray | None = None
     records: list[Any] | None = None  #: decoded payloads (other topics, or the fast path's fallback)
 
 
@@ -176,10 +177,22 @@ def _payload_bounds(arr: np.ndarray, offs: np.ndarray, cid: int, chunk_at: int) 
         return _payload_bounds_small(arr, offs, cid, chunk_at)
     if int(offs.max()) + _MESSAGE_DATA > arr.size or int(offs.min()) < 0:
         raise ChunkError(f"chunk at byte {chunk_at}: message index points outside the chunk")
-    if not (arr[offs] == OP_MESSAGE).all():
+    stride = np.diff(offs)
+    if int(stride.min()) == int(stride.max()) > 0:
+        # At a constant stride (a channel between the same others, as in our files): the header
+        # fields are strided views of the chunk, no gather.
+        step, first, n = int(stride[0]), int(offs[0]), offs.size
+
+        def field(dtype: str, at: int) -> np.ndarray:
+            return np.ndarray((n,), np.dtype(dtype), buffer=arr, offset=first + at, strides=(step,))
+
+        ops, lengths, chans = field("u1", 0), field("<u8", 1).astype(np.int64), field("<u2", 9)
+    else:
+        ops = arr[offs]
+        lengths = arr[(offs + 1)[:, None] + _BYTE_OFFSETS].copy().view(_U64).ravel().astype(np.int64)
+        chans = arr[offs + 9].astype(np.int64) | (arr[offs + 10].astype(np.int64) << 8)
+    if not (ops == OP_MESSAGE).all():
         raise ChunkError(f"chunk at byte {chunk_at}: message index does not point at messages")
-    lengths = arr[(offs + 1)[:, None] + _BYTE_OFFSETS].copy().view(_U64).ravel().astype(np.int64)
-    chans = arr[offs + 9].astype(np.int64) | (arr[offs + 10].astype(np.int64) << 8)
     if not (chans == cid).all():
         raise ChunkError(f"chunk at byte {chunk_at}: message index of channel {cid} points at another channel")
     ends = offs + 9 + lengths
@@ -305,16 +318,16 @@ def _cdr_part(data: bytes, arr: np.ndarray, a: np.ndarray, b: np.ndarray, times:
         a, times = a[ok], times[ok]
     n = a.size
     if n == 0:
-        return Part(times, values=np.empty((0, len(layout.names))))
-    stride = np.diff(a)
+        return Part(times, values=np.empty(0, layout.dtype))
+    stride = np.diff(a)  # (sorted: decode_chunk keeps file order)
     if n > 1 and int(stride.min()) == int(stride.max()) >= size:
         raw = np.ascontiguousarray(np.lib.stride_tricks.as_strided(
             arr[int(a[0]):], shape=(n, size), strides=(int(stride[0]), 1), writeable=False)).ravel()
     elif n == 1:
-        raw = arr[int(a[0]):int(a[0]) + size]
+        raw = arr[int(a[0]):int(a[0]) + size].copy()  # (a copy: a view would keep the chunk alive)
     else:
         raw = np.frombuffer(b"".join([data[i:i + size] for i in a.tolist()]), np.uint8)
-    return Part(times, values=layout.block(raw))
+    return Part(times, values=layout.records(raw))
 
 
 def _slices(data: bytes, a: np.ndarray, b: np.ndarray) -> list[bytes]:

@@ -466,6 +466,11 @@ def _run_batches(path: Path, plan: _Plan, start: int | None, end: int | None, wo
                 fut.cancel()
 
 
+def _field_of(values: np.ndarray, j: int, name: str) -> np.ndarray:
+    """Column ``j`` (field ``name``) of a part's values: a float64 block, or CDR records (structured)."""
+    return values[name] if values.dtype.names else values[:, j]
+
+
 class _Assembler:
     """Collects the parts of each channel, in file order, into columns or records."""
 
@@ -476,26 +481,53 @@ class _Assembler:
         self.cols: dict[int, list[np.ndarray]] = {}
         self.fill: dict[int, int] = {}
         self.fallback: set[int] = set()
-        # Numeric channels with known counts get their columns allocated once (no concatenation copy).
+        # CDR channels: their records, copied whole into one array per channel; the columns are views.
+        self.rows: dict[int, np.ndarray] = {}
+        self.row_blocks: dict[int, list[np.ndarray]] = {}
+        # Numeric channels with known counts get their storage allocated once (no concatenation copy).
         exact = bool(plan.chunks) and start is None and end is None and all(c.counts is not None for c in plan.chunks)
         for cid, fields in plan.specs.items():
             if fields is None:
                 continue
             n = sum((c.counts or {}).get(cid, 0) for c in plan.chunks) if exact else None
             if n is not None:
-                self.cols[cid] = [np.empty(n) for _ in fields]
+                layout = cdr.layout(plan.cdr[cid]) if cid in plan.cdr else None
+                if layout is not None:
+                    self.rows[cid] = np.empty(n, layout.dtype)
+                else:
+                    self.cols[cid] = [np.empty(n) for _ in fields]
                 self.fill[cid] = 0
         self.blocks: dict[int, list[np.ndarray]] = {}
 
+    def _add_rows(self, cid: int, rows: np.ndarray) -> None:
+        """CDR records of a part: one copy into the channel's array (or kept as a block when the
+        index did not give the count)."""
+        store = self.rows.get(cid)
+        m = rows.size
+        if store is not None and self.fill[cid] + m <= store.size and rows.dtype == store.dtype:
+            a = self.fill[cid]
+            raw = np.dtype((np.void, store.dtype.itemsize))  # as raw bytes: one memcpy, not field by field
+            store[a:a + m].view(raw)[...] = rows.view(raw)
+            self.fill[cid] = a + m
+            return
+        if store is not None:  # more than the index announced: collect blocks instead
+            self.row_blocks[cid] = [store[:self.fill[cid]]]
+            del self.rows[cid]
+        self.row_blocks.setdefault(cid, []).append(rows)
+
     def add(self, cid: int, part: Part) -> None:
         self.times.setdefault(cid, []).append(part.times)
+        if part.values is not None and part.values.dtype.names and cid not in self.fallback:
+            self._add_rows(cid, part.values)
+            return
         if part.values is not None and cid not in self.fallback:
             cols = self.cols.get(cid)
             m = part.values.shape[0]
             if cols is not None and self.fill[cid] + m <= cols[0].size:
                 a = self.fill[cid]
+                fields = self.plan.specs[cid] or ()
                 for j, col in enumerate(cols):
-                    col[a:a + m] = part.values[:, j]
+                    col[a:a + m] = _field_of(part.values, j, fields[j])
                 self.fill[cid] = a + m
             else:
                 if cols is not None:  # more than the index announced: collect blocks instead
@@ -521,19 +553,29 @@ class _Assembler:
     def _block_records(self, cid: int, values: np.ndarray) -> list[Any]:
         fields = self.plan.specs.get(cid) or ()
         kinds = self.plan.kinds.get(cid, {})
-        columns = {f: _typed(np.ascontiguousarray(values[:, j]), kinds.get(f, "number"))
+        columns = {f: _typed(np.ascontiguousarray(_field_of(values, j, f)), kinds.get(f, "number"))
                    for j, f in enumerate(fields)}
         return TopicData("", "", None, np.zeros(values.shape[0], np.int64), columns=columns).records
 
     def _columns(self, cid: int) -> dict[str, np.ndarray]:
         fields = self.plan.specs.get(cid) or ()
+        if cid in self.rows or cid in self.row_blocks:
+            # CDR: each column is a view of the records (strided), already of its type: no copy.
+            if cid in self.rows:
+                rows = self.rows[cid][:self.fill[cid]]
+            else:
+                blocks = self.row_blocks[cid]
+                rows = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
+                self.row_blocks[cid] = [rows]
+            return {f: rows[f] for f in fields}
         if cid in self.cols:
             n = self.fill[cid]
             arrays = [c if c.size == n else c[:n] for c in self.cols[cid]]
         elif cid in self.blocks:
-            block = np.concatenate(self.blocks.pop(cid)) if len(self.blocks[cid]) > 1 else self.blocks.pop(cid)[0]
-            arrays = [np.ascontiguousarray(block[:, j]) for j in range(len(fields))]
-            del block
+            blocks = self.blocks.pop(cid)
+            arrays = [np.concatenate([_field_of(b, j, f) for b in blocks]).astype(np.float64, copy=False)
+                      for j, f in enumerate(fields)]
+            del blocks
         else:
             arrays = [np.zeros(0) for _ in fields]
         kinds = self.plan.kinds.get(cid, {})
