@@ -167,6 +167,9 @@ class ReplayData:
         self.load_fraction = 0.0  #: share of the whole-run load done (1.0: complete)
         self.load_error = ""  #: why the whole-run load failed, if it did
         self._metrics: tuple[tuple[str, str], ...] | None = None
+        #: The loader thread is computing the whole-run metrics: others show that instead of waiting.
+        self._metrics_pending = False
+        self._loader_thread: threading.Thread | None = None
         if index is None:  # a complete Run: everything is here
             self._set_body(run)
             self.duration = self._duration_of(run)
@@ -227,8 +230,16 @@ class ReplayData:
         except _Cancelled:
             return False
         with self._lock:
+            self._loader_thread = threading.current_thread()
+            self._metrics_pending = True
             self._set_body(body)
             self._win = None
+        try:
+            # Here, in the loader's thread: an hour's metrics take a third of a second, which the
+            # playback thread (seeks, the dashboard's frames) must not wait for.
+            self.metrics()
+        finally:
+            self._metrics_pending = False
         self.load_fraction = 1.0
         if progress is not None:
             progress(1.0)
@@ -447,6 +458,9 @@ class ReplayData:
             return tuple(rows)
         if self._metrics is not None:
             return self._metrics
+        if self._metrics_pending and threading.current_thread() is not self._loader_thread:
+            rows.append(("whole-run metrics", "computing …"))
+            return tuple(rows)
         rows.append(("ticks", str(len(self.t))))
         errors = self.error_metrics()
         if errors:

@@ -101,9 +101,9 @@ class CdrLayout:
                 if code in "df":
                     out.append(math.nan if v is None else float(v))
                 elif code == "?":
-                    if v is None:
-                        raise TypeError("None")
-                    out.append(bool(v))
+                    out.append(bool(v))  # as struct does on the fast path
+                elif v is None:
+                    raise TypeError("no value (only a float field may be None: NaN)")
                 else:
                     if isinstance(v, float) and v.is_integer():
                         v = int(v)
