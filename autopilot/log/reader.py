@@ -374,6 +374,26 @@ def _plan(index: LogIndex, topics: set[str] | None, start: int | None, end: int 
     return _Plan(chunks, specs, kinds, definitions)
 
 
+def _default_workers(plan: _Plan) -> int:
+    """Worker processes for a plan: the available cores when there is enough JSON to parse.
+
+    Parsing JSON is what parallel workers speed up. CDR channels cost a copy, and on two cores
+    one process read an hour of CDR log faster than two workers (0.71 s against 1.12 s,
+    bench/bench_logs.py: the results' transfer between processes costs what the copy saves), so
+    their bytes do not count. The share of JSON is estimated from the index's message counts.
+    """
+    json_msgs = total = 0
+    for c in plan.chunks:
+        for cid, n in (c.counts or {}).items():
+            if cid in plan.specs:
+                total += n
+                if cid not in plan.cdr:
+                    json_msgs += n
+    compressed = sum(c.compressed_size for c in plan.chunks)
+    share = json_msgs / total if total else 1.0  # (no counts: a scanned file, assume JSON)
+    return available_cores() if compressed * share >= PARALLEL_MIN_BYTES else 1
+
+
 def _batches(chunks: list[ChunkInfo], workers: int) -> list[list[ChunkInfo]]:
     total = sum(c.uncompressed_size for c in chunks)
     # Tasks of at most BATCH_BYTES, and at least 4 per worker so that the load evens out.
@@ -653,8 +673,7 @@ def load_indexed(path: Path, index: LogIndex, topics: Iterable[str] | None = Non
     selected = _select(topics)
     plan = _plan(index, selected, start, end)
     if workers is None:
-        need = sum(c.compressed_size for c in plan.chunks)
-        workers = available_cores() if need >= PARALLEL_MIN_BYTES else 1
+        workers = _default_workers(plan)
     asm = _Assembler(plan, start, end)
     undecodable = 0
     for result in _run_batches(path, plan, start, end, workers, executor, progress):
@@ -739,8 +758,7 @@ def iter_batches(path: str | os.PathLike[str], topics: Iterable[str] | None = No
         index._discovered = True  # type: ignore[attr-defined]
     plan = _plan(index, _select(topics), start, end)
     if workers is None:
-        need = sum(c.compressed_size for c in plan.chunks)
-        workers = available_cores() if need >= PARALLEL_MIN_BYTES else 1
+        workers = _default_workers(plan)
     for result in _run_batches(p, plan, start, end, workers, executor, progress):
         asm = _Assembler(_Plan([], plan.specs, plan.kinds, plan.cdr), start, end)
         for cid, parts in result.parts.items():
