@@ -41,7 +41,16 @@ import numpy as np
 from autopilot.core.controller import ControlInputs, DepthController
 from autopilot.log.index import LogIndex, read_index
 from autopilot.log.progress import Progress, TerminalProgress
-from autopilot.log.reader import NotMcapError, Run, TopicData, check_file, iter_batches, load_indexed
+from autopilot.log.reader import (
+    PARALLEL_MIN_BYTES,
+    NotMcapError,
+    Run,
+    TopicData,
+    available_cores,
+    check_file,
+    iter_batches,
+    load_indexed,
+)
 from autopilot.vocabulary import params as vocab
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_MISSION, TOPIC_PARAMS, TOPIC_TICK, TOPICS
 
@@ -340,7 +349,10 @@ def replay_file(path: Path, overrides_sets: Sequence[Mapping[str, float] | None]
     t_parts: list[np.ndarray] = []
     logged_parts: dict[str, list[np.ndarray]] = {name: [] for name in COMPARED_FIELDS}
     checked = False
-    for piece in iter_batches(path, (TOPIC_TICK,), index=index, progress=progress):
+    # Stepping the controller is the work here (about 11 µs a tick): the decoding goes to worker
+    # processes beside it, even for CDR ticks that one process would read fastest on its own.
+    workers = available_cores() if sum(c.compressed_size for c in index.chunks) >= PARALLEL_MIN_BYTES else 1
+    for piece in iter_batches(path, (TOPIC_TICK,), index=index, progress=progress, workers=workers):
         ticks = piece.get(TOPIC_TICK)
         if ticks is None or not len(ticks):
             continue

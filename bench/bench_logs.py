@@ -266,7 +266,7 @@ def main() -> int:
     if "3" in args.sections:
         section_gcs(long_log, minute, args.seeks)
     if "4" in args.sections:
-        section_commands(long_log, args.repeat)
+        section_commands(long_log, minute, args.repeat)
     return 0
 
 
@@ -325,18 +325,42 @@ def section_gcs(long_log: Path, minute: Path, seeks: int) -> None:
           f"{g_min['whole_run_s']:.2f} s)")
 
 
-def section_commands(long_log: Path, repeat: int) -> None:
-    print("\n4. whole-log commands on the long log (wall time, fresh processes)")
+_STEPS_CHILD = r"""
+import sys, time
+from autopilot.core.controller import ControlInputs, DepthController
+from autopilot.vocabulary.params import defaults
+n = int(sys.argv[1])
+ctl, inp = DepthController(defaults()), ControlInputs(0.5, 1.0, 0.0)
+t0 = time.perf_counter()
+for _ in range(n):
+    ctl.step(inp, 0.01)
+print(time.perf_counter() - t0)
+"""
+
+
+def section_commands(long_log: Path, minute: Path, repeat: int) -> None:
+    from autopilot.log import load_run
+
+    n_ticks = len(load_run(long_log, topics=["/controller/tick"]).topic("/controller/tick"))
+    print("\n4. whole-log commands on the long log (wall time, fresh processes), and on the one-minute "
+          "log (what does not depend on the length)")
     with tempfile.TemporaryDirectory() as tmp:
         r = rounds_of({
             "load": lambda: command(["-c", f"from autopilot.log import load_run; load_run({str(long_log)!r})"]),
             "replay": lambda: command(["-m", "autopilot.cli", "replay", str(long_log)]),
             "report": lambda: command(["-m", "sim.cli", "report", str(long_log), "--out", tmp]),
+            "replay1": lambda: command(["-m", "autopilot.cli", "replay", str(minute)]),
+            "report1": lambda: command(["-m", "sim.cli", "report", str(minute), "--out", tmp]),
+            "steps": lambda: float(subprocess.run([PY, "-c", _STEPS_CHILD, str(n_ticks)], env=ENV, check=True,
+                                                  capture_output=True, text=True).stdout),
         }, repeat)
     load_cmd, rep, report = r["load"], r["replay"], r["report"]
     print(f"   load_run (python -c): {load_cmd:.2f} s")
-    print(f"   rov-autopilot replay: {rep:.2f} s = {rep / load_cmd:.2f}x load_run")
-    print(f"   rov-sim report:       {report:.2f} s = {report / load_cmd:.2f}x load_run")
+    print(f"   rov-autopilot replay: {rep:.2f} s = {rep / load_cmd:.2f}x load_run (one minute: {r['replay1']:.2f} s)")
+    print(f"     of which stepping the controller {n_ticks} times, alone: {r['steps']:.2f} s "
+          f"({r['steps'] / n_ticks * 1e6:.1f} µs a tick)")
+    print(f"   rov-sim report:       {report:.2f} s = {report / load_cmd:.2f}x load_run (one minute: "
+          f"{r['report1']:.2f} s)")
 
 
 if __name__ == "__main__":
