@@ -233,3 +233,35 @@ def test_dashboard_shows_the_logged_rate_and_per_mode_metrics(guided_log: Path) 
             assert "0.209 m at 60.0 s" in text_of(metrics)
 
     asyncio.run(run())
+
+
+def test_whole_run_metrics_are_computed_by_the_loader_and_the_playback_thread_never_waits(
+        guided_log: Path) -> None:
+    """An hour's metrics take a third of a second: a seek or a frame asked for meanwhile gets
+    "computing …" at once instead of computing them a second time in the playback thread."""
+    import threading
+
+    started, release = threading.Event(), threading.Event()
+
+    class HeldMetrics(ReplayData):  # the real metrics, held at their start until the test releases them
+        def tracking_metrics(self) -> dict[str, float]:
+            started.set()
+            assert release.wait(10)
+            return super().tracking_metrics()
+
+    data = HeldMetrics.open(guided_log)
+    loader = threading.Thread(target=data.load_all)
+    loader.start()
+    try:
+        assert started.wait(30), "the loader never started the metrics"
+        assert data.complete  # the ticks are in: the playback thread may seek and draw the whole past
+        rows = dict(data.metrics())
+        assert rows["whole-run metrics"] == "computing …" and "ticks" not in rows
+        s = data.state_at(80.0)
+        assert s.mode_name == "GUIDED"
+    finally:
+        release.set()
+        loader.join(30)
+    assert not loader.is_alive()
+    rows = dict(data.metrics())
+    assert rows["ticks"] == "10000" and " GUIDED" in rows
