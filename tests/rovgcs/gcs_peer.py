@@ -8,6 +8,7 @@ end-to-end test against the real process replaces it once that process lands.
 
 from __future__ import annotations
 
+import collections
 import queue
 import socket
 import threading
@@ -67,6 +68,10 @@ class PeerVehicle:
         self.load = 0.1
         self.received: list[Message] = []
         self.sent = 0
+        #: When each message type (NAMED_VALUE_FLOAT: type and name) was last sent (monotonic, newest
+        #: last): what the peer really sent, which a loaded machine makes less than the rate asked for.
+        self.sent_at: dict[str, collections.deque[float]] = collections.defaultdict(
+            lambda: collections.deque(maxlen=256))
         self.silent = threading.Event()  # set: send nothing (a lost link)
         self.outbox: queue.Queue[Message] = queue.Queue()  # sent by the peer's own thread (one encoder)
         self._stop = threading.Event()
@@ -98,6 +103,11 @@ class PeerVehicle:
                 continue
             self.sock.sendto(frame, self.gcs)
             self.sent += 1
+            kind = msg.get_type()
+            if kind == "NAMED_VALUE_FLOAT":  # one stream per name, as the GCS's inspector counts them
+                name = msg.name.decode() if isinstance(msg.name, bytes) else msg.name
+                kind = f"{kind} {name.rstrip(chr(0))}"
+            self.sent_at[kind].append(time.monotonic())
 
     def _command(self, msg: Message, now: float) -> list[Message]:
         result = mav.MAV_RESULT_ACCEPTED

@@ -5,12 +5,14 @@ from __future__ import annotations
 import asyncio
 import itertools
 import re
+import time
 
 from gcs_helpers import text_of, wait_for
 from gcs_peer import PeerVehicle
 from textual.widgets import DataTable
 
 from rovgcs.app import GcsApp
+from rovgcs.decode import RATE_WINDOW
 from rovgcs.live import LiveLink
 from rovgcs.screens.inspector import InspectorScreen
 from rovgcs.sitl import free_udp_port
@@ -72,7 +74,7 @@ def test_rates_over_a_sliding_window_match_what_the_peer_sends_and_fields_are_de
     async def run() -> None:
         port = free_udp_port()
         app = GcsApp(LiveLink(f"udpin:127.0.0.1:{port}"))
-        with PeerVehicle(port, rate_hz=20.0, heartbeat_hz=4.0):
+        with PeerVehicle(port, rate_hz=20.0, heartbeat_hz=4.0) as peer:
             async with app.run_test(size=(150, 45)) as pilot:
                 await wait_for(pilot, lambda: app.model.link.connected)
                 await pilot.press("f4")
@@ -80,16 +82,25 @@ def test_rates_over_a_sliding_window_match_what_the_peer_sends_and_fields_are_de
                 await pilot.pause(1.5)  # the window fills
                 readings: dict[str, list[float]] = {"HEARTBEAT": [], "SYS_STATUS": [], "MISSION_CURRENT": [],
                                                     "LOCAL_POSITION_NED": [], "NAMED_VALUE_FLOAT U_A": []}
+                sent: dict[str, list[float]] = {name: [] for name in readings}
                 for _ in range(5):
                     snapshot = app.model.inspector
                     await wait_for(pilot, lambda s=snapshot: app.model.inspector is not s, what="a snapshot")
                     rows = table(app, "#messages")
+                    now = time.monotonic()
                     for name in readings:
                         readings[name].append(float(rows[name][2]))
-                for name in ("HEARTBEAT", "SYS_STATUS", "MISSION_CURRENT"):
-                    assert all(3.5 <= r <= 4.5 for r in readings[name]), (name, readings[name])
-                for name in ("LOCAL_POSITION_NED", "NAMED_VALUE_FLOAT U_A"):
-                    assert all(17.0 <= r <= 23.0 for r in readings[name]), (name, readings[name])
+                        # what the peer really sent over the GCS's window (a loaded machine sends fewer)
+                        recent = [t for t in list(peer.sent_at[name]) if t > now - RATE_WINDOW]
+                        sent[name].append((len(recent) - 1) / (recent[-1] - recent[0]) if len(recent) > 2 else 0.0)
+                for name, nominal in (("HEARTBEAT", 4.0), ("SYS_STATUS", 4.0), ("MISSION_CURRENT", 4.0),
+                                      ("LOCAL_POSITION_NED", 20.0), ("NAMED_VALUE_FLOAT U_A", 20.0)):
+                    # The GCS reads the rate that arrived, snapshot after snapshot: within 0.5 Hz (4 Hz
+                    # streams) or 3 Hz (20 Hz) of what was sent, and the peer sent about what was asked.
+                    tol = 0.5 if nominal < 10 else 3.0
+                    assert all(abs(r - s) <= tol for r, s in zip(readings[name], sent[name], strict=True)), \
+                        (name, readings[name], sent[name])
+                    assert all(s >= 0.6 * nominal for s in sent[name]), (name, sent[name])
 
                 messages = app.screen.query_one("#messages", DataTable)
                 messages.move_cursor(row=messages.get_row_index("HEARTBEAT"))
