@@ -10,9 +10,12 @@ chunks, and the reader decodes them the same way (``autopilot.log.chunks``).
 Message counts per chunk and channel come from the chunk index's message-index offsets: a Message
 Index record holds 16 bytes per message after a 15-byte head, and our writer (like mcap's) writes a
 chunk's message indexes back to back, so each count is the gap to the next offset. The Chunk Index
-records, the one part of the summary that grows with the length, are parsed with ``struct`` (a 4-hour
-vehicle log at 4 chunks per second has 57 600 of them); the few Schema, Channel, Statistics and
-Metadata records with the ``mcap`` package's own record classes.
+records, the one part of the summary that grows with the length (a 4-hour vehicle log at 4 chunks per
+second has 57 600 of them), are parsed with numpy into the columns of a :class:`ChunkTable`, whose
+:class:`ChunkInfo` objects are made only for the chunks a read selects (:meth:`LogIndex.select`): one
+Python object per chunk took 16 µs, which made opening a 4-hour log cost a second more than a
+minute's (bench/bench_log_hours.py). The few Schema, Channel, Statistics and Metadata records are
+read with the ``mcap`` package's own record classes.
 """
 
 from __future__ import annotations
@@ -20,16 +23,19 @@ from __future__ import annotations
 import io
 import os
 import struct
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import IO, Any
+from typing import IO, Any, overload
 
+import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.records import Channel, Metadata, Schema, Statistics
 
 MAGIC = b"\x89MCAP0\r\n"
 
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_DATA_END = 0x07, 0x08, 0x0B, 0x0C, 0x0F
+OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_DATA_END = \
+    0x07, 0x08, 0x0B, 0x0C, 0x0D, 0x0F
 
 _RECORD_HEAD = struct.Struct("<BQ")
 _U16 = struct.Struct("<H")
@@ -75,7 +81,8 @@ class LogIndex:
     size: int
     schemas: dict[int, Schema] = field(default_factory=dict)
     channels: dict[int, Channel] = field(default_factory=dict)
-    chunks: list[ChunkInfo] = field(default_factory=list)
+    #: in file order: a :class:`ChunkTable` when read from the summary, a list after a linear scan
+    chunks: Sequence[ChunkInfo] = field(default_factory=list)
     metadata: list[Metadata] = field(default_factory=list)
     statistics: Statistics | None = None
     from_summary: bool = False  #: True: read from the summary; False: linear scan
@@ -85,11 +92,26 @@ class LogIndex:
 
     @property
     def start_time(self) -> int | None:
+        if isinstance(self.chunks, ChunkTable):
+            return self.chunks.start_time
         return min((c.start_time for c in self.chunks), default=None)
 
     @property
     def end_time(self) -> int | None:
+        if isinstance(self.chunks, ChunkTable):
+            return self.chunks.end_time
         return max((c.end_time for c in self.chunks), default=None)
+
+    def select(self, channel_ids: set[int], start: int | None = None, end: int | None = None) -> list[ChunkInfo]:
+        """The chunks that may hold a message of ``channel_ids`` with ``start <= log time < end``.
+
+        A chunk whose counts are unknown is always selected (its records say what it holds).
+        """
+        if isinstance(self.chunks, ChunkTable):
+            return self.chunks.select(channel_ids, start, end)
+        return [c for c in self.chunks
+                if (c.counts is None or any(c.counts.get(cid) for cid in channel_ids))
+                and (start is None or c.end_time >= start) and (end is None or c.start_time < end)]
 
     def channel_ids(self, topics: set[str] | None) -> set[int]:
         """Ids of the channels on ``topics`` (every channel for None)."""
@@ -129,6 +151,178 @@ def _parse_chunk_index(data: bytes | memoryview, pos: int, end: int) -> ChunkInf
     return info
 
 
+_MAX_TIME = (1 << 64) - 1
+
+
+class ChunkTable(Sequence[ChunkInfo]):
+    """The Chunk Index records of a summary as numpy columns, in file order.
+
+    A :class:`ChunkInfo` is made when a chunk is looked at (indexing, iteration, :meth:`select`)
+    and kept, so the same chunk is always the same object.
+    """
+
+    def __init__(self, cols: dict[str, np.ndarray], names: list[str], entries: dict[str, np.ndarray]) -> None:
+        self._c = cols  # start, end (uint64), offset, length, index_length, compressed, uncompressed, code
+        self._names = names  # compression names, by code
+        # The message-index offsets of every chunk, as one sorted table of entries: row, channel, offset,
+        # count (-1: unknown); ``first[i]:first[i + 1]`` are chunk i's.
+        self._e = entries
+        self._first = np.searchsorted(entries["row"], np.arange(len(self) + 1))
+        self._unknown = cols["unknown"]
+        self._made: list[ChunkInfo | None] = [None] * len(self)
+
+    def __len__(self) -> int:
+        return len(self._c["offset"])
+
+    @overload
+    def __getitem__(self, i: int) -> ChunkInfo: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[ChunkInfo]: ...
+
+    def __getitem__(self, i: int | slice) -> ChunkInfo | list[ChunkInfo]:
+        if isinstance(i, slice):
+            return self._make(range(len(self))[i])
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError("chunk index out of range")
+        return self._make([i % n])[0]
+
+    def __iter__(self) -> Iterator[ChunkInfo]:
+        return iter(self._make(range(len(self))))
+
+    @property
+    def start_time(self) -> int | None:
+        return int(self._c["start"].min()) if len(self) else None
+
+    @property
+    def end_time(self) -> int | None:
+        return int(self._c["end"].max()) if len(self) else None
+
+    def select(self, channel_ids: set[int], start: int | None, end: int | None) -> list[ChunkInfo]:
+        """:meth:`LogIndex.select`, with numpy over the columns."""
+        e = self._e
+        hit = np.isin(e["cid"], np.fromiter(channel_ids, dtype=np.int64, count=len(channel_ids))) & (e["count"] != 0)
+        keep = self._unknown.copy()
+        keep[e["row"][hit]] = True
+        if start is not None and start > 0:
+            keep &= self._c["end"] >= min(start, _MAX_TIME)  # ≥ 2**64: no chunk ends that late
+            if start > _MAX_TIME:
+                keep[:] = False
+        if end is not None:
+            if end <= 0:
+                keep[:] = False
+            elif end <= _MAX_TIME:
+                keep &= self._c["start"] < end
+        return self._make(np.flatnonzero(keep).tolist())
+
+    def _make(self, rows: Sequence[int]) -> list[ChunkInfo]:
+        made = self._made
+        todo = [i for i in rows if made[i] is None]
+        if todo:
+            c, e, first = self._c, self._e, self._first
+            at = np.asarray(todo, dtype=np.int64)
+            cols = [c[k][at].tolist() for k in ("start", "end", "offset", "length", "code", "compressed",
+                                                 "uncompressed", "index_length", "unknown")]
+            cids, offs, counts = e["cid"].tolist(), e["off"].tolist(), e["count"].tolist()
+            lo, hi = first[at].tolist(), first[at + 1].tolist()
+            for i, a, b, start, stop, off, length, code, comp, uncomp, ix_len, unknown in zip(
+                    todo, lo, hi, *cols, strict=True):
+                offsets = dict(zip(cids[a:b], offs[a:b], strict=True))
+                made[i] = ChunkInfo(start, stop, off, length, self._names[code], comp, uncomp, offsets, ix_len,
+                                    None if unknown else dict(zip(cids[a:b], counts[a:b], strict=True)))
+        return [made[i] for i in rows]  # type: ignore[misc]
+
+
+def _gather(buf: np.ndarray, at: np.ndarray, width: int) -> np.ndarray:
+    """Little-endian unsigned integers of ``width`` bytes at the byte offsets ``at`` of ``buf``."""
+    raw = buf[at[:, None] + np.arange(width)]
+    return np.ascontiguousarray(raw).view(f"<u{width}").ravel()
+
+
+def chunk_table(data: bytes, bodies: Sequence[int], ends: Sequence[int]) -> ChunkTable:
+    """The Chunk Index records whose bodies span ``bodies[i]:ends[i]`` of ``data``, parsed with numpy.
+
+    Raises IndexError_ when a record is cut or inconsistent (the caller then scans the file), or
+    when a chunk lists a channel twice (parsed one by one instead, as before: last one wins).
+    """
+    buf = np.frombuffer(data, dtype=np.uint8)
+    pos = np.asarray(bodies, dtype=np.int64)
+    rec_end = np.asarray(ends, dtype=np.int64)
+    n = len(pos)
+    try:
+        if n and int((rec_end - pos).min()) < _CHUNK_INDEX_HEAD.size:
+            raise IndexError_("chunk index record overruns its length")
+        start, stop = _gather(buf, pos, 8), _gather(buf, pos + 8, 8)
+        offset, length = _gather(buf, pos + 16, 8).astype(np.int64), _gather(buf, pos + 24, 8).astype(np.int64)
+        map_len = _gather(buf, pos + 32, 4).astype(np.int64)
+        if n and (map_len % 10).any():
+            raise IndexError_("chunk index: message index offsets are not 10-byte entries")
+        p = pos + _CHUNK_INDEX_HEAD.size + map_len
+        if n and (p + 12 > rec_end).any():
+            raise IndexError_("chunk index record overruns its length")
+        index_length = _gather(buf, p, 8).astype(np.int64)
+        name_len = _gather(buf, p + 8, 4).astype(np.int64)
+        q = p + 12 + name_len
+        if n and (q + 16 > rec_end).any():
+            raise IndexError_("chunk index record overruns its length")
+        compressed, uncompressed = _gather(buf, q, 8).astype(np.int64), _gather(buf, q + 8, 8).astype(np.int64)
+        names: list[str] = []
+        code = np.zeros(n, dtype=np.int64)
+        for width in np.unique(name_len).tolist():
+            rows = np.flatnonzero(name_len == width)
+            if width > 8:  # no such compression in MCAP today: one by one
+                keys = [bytes(data[a:a + width]) for a in (p[rows] + 12).tolist()]
+                uniq = sorted(set(keys))
+                code[rows] = [len(names) + uniq.index(key) for key in keys]
+                names += [key.decode() for key in uniq]
+                continue
+            packed = _gather(np.concatenate([buf, np.zeros(8, np.uint8)]), p[rows] + 12, 8) if width else \
+                np.zeros(len(rows), np.uint64)
+            packed = packed & np.uint64((1 << (8 * width)) - 1)
+            values, inverse = np.unique(packed, return_inverse=True)
+            code[rows] = len(names) + inverse.ravel()
+            names += [int(v).to_bytes(8, "little")[:width].decode() for v in values.tolist()]
+        k = map_len // 10
+        row = np.repeat(np.arange(n, dtype=np.int64), k)
+        at = np.repeat(pos + _CHUNK_INDEX_HEAD.size, k) + 10 * (np.arange(len(row)) - np.repeat(np.cumsum(k) - k, k))
+        cid = _gather(buf, at, 2).astype(np.int64)
+        off = _gather(buf, at + 2, 8).astype(np.int64)
+    except (OverflowError, TypeError, ValueError) as exc:
+        raise IndexError_(f"chunk index records unreadable: {exc}") from None
+    except IndexError as exc:  # numpy: an offset out of the summary
+        raise IndexError_(f"chunk index record overruns the summary: {exc}") from None
+    if len(row) and len(np.unique(row * 65536 + cid)) != len(row):
+        raise IndexError_("a chunk index lists a channel twice")
+    # Counts: each Message Index record runs to the next one (by offset) or to the end of the chunk's.
+    order = np.lexsort((off, row))
+    row, cid, off = row[order], cid[order], off[order]
+    nxt = np.empty_like(off)
+    if len(off):
+        nxt[:-1] = off[1:]
+        last = np.ones(len(row), dtype=bool)
+        last[:-1] = row[1:] != row[:-1]
+        nxt[last] = (offset + length + index_length)[row[last]]
+    body = nxt - off - _MESSAGE_INDEX_HEAD
+    bad = (body < 0) | (body % 16 != 0)
+    unknown = np.zeros(n, dtype=bool)
+    unknown[row[bad]] = True  # not laid out back to back: the counts come from decoding
+    count = np.where(unknown[row], -1, body // 16)
+    # The summary lists chunks in file order; sorted anyway (stable), as the record-by-record parse did.
+    if n and (np.diff(offset) < 0).any():
+        perm = np.argsort(offset, kind="stable")
+        inv = np.empty(n, dtype=np.int64)
+        inv[perm] = np.arange(n)
+        start, stop, offset, length = start[perm], stop[perm], offset[perm], length[perm]
+        index_length, compressed, uncompressed = index_length[perm], compressed[perm], uncompressed[perm]
+        code, unknown = code[perm], unknown[perm]
+        row = inv[row]
+        order = np.lexsort((off, row))
+        row, cid, off, count = row[order], cid[order], off[order], count[order]
+    cols = {"start": start, "end": stop, "offset": offset, "length": length, "index_length": index_length,
+            "compressed": compressed, "uncompressed": uncompressed, "code": code, "unknown": unknown}
+    return ChunkTable(cols, names, {"row": row, "cid": cid, "off": off, "count": count})
+
+
 def _record(cls: Any, body: bytes) -> Any:
     """One record of the ``mcap`` package (its classes read themselves from a stream)."""
     return cls.read(ReadDataStream(io.BytesIO(body)))
@@ -151,16 +345,21 @@ def read_summary(fh: IO[bytes], size: int) -> LogIndex:
     fh.seek(summary_start)
     data = fh.read(footer_at - summary_start)
     index = LogIndex(size, from_summary=True, complete=True)
+    bodies: list[int] = []
+    ends: list[int] = []
+    metadata_at: list[tuple[int, int]] = []
+    head_of, add_body, add_end = _RECORD_HEAD.unpack_from, bodies.append, ends.append
     pos, n = 0, len(data)
-    while pos < n:
+    while pos < n:  # one pass over the summary; Chunk Index records (nearly all of it) only located here
         if pos + 9 > n:
             raise IndexError_("summary record cut")
-        op, length = _RECORD_HEAD.unpack_from(data, pos)
+        op, length = head_of(data, pos)
         body_at, end = pos + 9, pos + 9 + length
         if end > n:
             raise IndexError_("summary record overruns the summary")
         if op == OP_CHUNK_INDEX:
-            index.chunks.append(_parse_chunk_index(data, body_at, end))
+            add_body(body_at)
+            add_end(end)
         elif op == OP_SCHEMA:
             s = _record(Schema, data[body_at:end])
             index.schemas[s.id] = s
@@ -169,11 +368,21 @@ def read_summary(fh: IO[bytes], size: int) -> LogIndex:
             index.channels[c.id] = c
         elif op == OP_STATISTICS:
             index.statistics = _record(Statistics, data[body_at:end])
+        elif op == OP_METADATA_INDEX:  # offset u64, length u64, name
+            off, rec_len = struct.unpack_from("<QQ", data, body_at)
+            metadata_at.append((off, rec_len - 9))
         pos = end
+    try:
+        index.chunks = chunk_table(data, bodies, ends)
+    except IndexError_ as exc:
+        if "twice" not in str(exc):
+            raise
+        chunks = [_parse_chunk_index(data, b, e) for b, e in zip(bodies, ends, strict=True)]
+        index.chunks = sorted(chunks, key=lambda c: c.offset)
     if not index.chunks and index.statistics is not None and index.statistics.message_count:
         raise IndexError_("the summary has no chunk index")  # unindexed file: the scan finds the messages
     # Metadata records sit in the data section; the summary's Metadata Index says where.
-    for off, length in _metadata_offsets(data):
+    for off, length in metadata_at:
         if off + 9 + length > size:
             raise IndexError_("metadata index points out of the file")
         fh.seek(off)
@@ -181,20 +390,7 @@ def read_summary(fh: IO[bytes], size: int) -> LogIndex:
         if head[0] != OP_METADATA:
             raise IndexError_("metadata index does not point at a metadata record")
         index.metadata.append(_record(Metadata, head[9:]))
-    index.chunks.sort(key=lambda c: c.offset)
     return index
-
-
-def _metadata_offsets(summary: bytes) -> list[tuple[int, int]]:
-    out = []
-    pos, n = 0, len(summary)
-    while pos + 9 <= n:
-        op, length = _RECORD_HEAD.unpack_from(summary, pos)
-        if op == 0x0D:  # Metadata Index: offset u64, length u64, name
-            off, rec_len = struct.unpack_from("<QQ", summary, pos + 9)
-            out.append((off, rec_len - 9))
-        pos += 9 + length
-    return out
 
 
 def scan(fh: IO[bytes], size: int) -> LogIndex:
@@ -203,7 +399,8 @@ def scan(fh: IO[bytes], size: int) -> LogIndex:
     Chunk records are not decompressed here, only located (the Schema and Channel records inside
     them are found by the decoder). Message Index records right after a chunk give its counts.
     """
-    index = LogIndex(size)
+    found: list[ChunkInfo] = []
+    index = LogIndex(size, chunks=found)
     fh.seek(0)
     if fh.read(len(MAGIC)) != MAGIC:
         index.stop = "no MCAP magic"
@@ -232,7 +429,7 @@ def scan(fh: IO[bytes], size: int) -> LogIndex:
             if last.data_offset + csize > end:
                 index.stop = f"chunk at byte {pos}: its data overruns the record"
                 break
-            index.chunks.append(last)
+            found.append(last)
         elif op == OP_MESSAGE_INDEX and last is not None:
             cid = _U16.unpack(fh.read(2))[0]
             last.index_offsets[cid] = pos

@@ -352,9 +352,7 @@ def _plan(index: LogIndex, topics: set[str] | None, start: int | None, end: int 
         specs[cid] = tuple(numeric) if numeric else None
         if numeric:
             kinds[cid] = numeric
-    chunks = [c for c in index.chunks
-              if (c.counts is None or any(c.counts.get(cid) for cid in wanted))
-              and (start is None or c.end_time >= start) and (end is None or c.start_time < end)]
+    chunks = index.select(wanted, start, end)
     return _Plan(chunks, specs, kinds)
 
 
