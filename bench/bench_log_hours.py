@@ -220,7 +220,7 @@ def accelerated(path: Path, seconds: float) -> dict[str, Any]:
     assert logger._flush_interval == writer.DEFAULT_FLUSH_INTERVAL
     start_ns = logger.start_time_ns
     session = Session(logger, start_ns)
-    ticks = int(round(seconds * RATE_HZ))
+    ticks = round(seconds * RATE_HZ)
     per_sample = SAMPLE_S * RATE_HZ
     samples = []
     t0 = time.perf_counter()
@@ -253,7 +253,7 @@ def realtime(path: Path, seconds: float) -> dict[str, Any]:
                        metadata={"process": "rov-autopilot", "rate_hz": RATE_HZ, "sysid": 1,
                                  "bench": "bench_log_hours (real time)"})
     session = Session(logger, time.time_ns())
-    ticks = int(round(seconds * RATE_HZ))
+    ticks = round(seconds * RATE_HZ)
     samples = []
     late = 0
     t0 = time.monotonic()
@@ -318,7 +318,8 @@ index = read_index(sys.argv[1])
 mid = (index.start_time + index.end_time) // 2
 out = {"params_s": [], "window_s": [], "params": 0, "window_ticks": 0}
 for _ in range(3):
-    t = time.perf_counter(); run = load_run(sys.argv[1], topics=["/params"]); out["params_s"].append(time.perf_counter() - t)
+    t = time.perf_counter(); run = load_run(sys.argv[1], topics=["/params"])
+    out["params_s"].append(time.perf_counter() - t)
     out["params"] = len(run.topic("/params"))
     t = time.perf_counter(); run = load_run(sys.argv[1], start=mid - 15 * 10**9, end=mid + 15 * 10**9)
     out["window_s"].append(time.perf_counter() - t)
@@ -404,8 +405,8 @@ def run(args: Any, long_log: Path, minute_log: Path, rt_log: Path) -> None:
           "records, Python allocated blocks):")
     print("     log time   wall    VmRSS      Chunk Index   chunks   blocks")
     for x in s:
-        print(f"     {x['log_s'] / 60:6.0f} min {x['wall_s']:5.0f} s {mb(x['rss']):>10} {mb(x['chunk_index_bytes']):>12}"
-              f" {x['chunks']:8d} {x['blocks']:8d}")
+        print(f"     {x['log_s'] / 60:6.0f} min {x['wall_s']:5.0f} s {mb(x['rss']):>10} "
+              f"{mb(x['chunk_index_bytes']):>12} {x['chunks']:8d} {x['blocks']:8d}")
     xs = [x["log_s"] for x in s]
     g_rss = slope_per_hour(xs, [x["rss"] for x in s])
     g_ci = slope_per_hour(xs, [x["chunk_index_bytes"] for x in s])
@@ -459,8 +460,9 @@ def run(args: Any, long_log: Path, minute_log: Path, rt_log: Path) -> None:
         print(f"   {key:6}: load_run(topics=['/params']) {best(key, 'params_s', reads) * 1e3:.0f} ms "
               f"({r['params']} messages); 30 s window in the middle (start=, end=) "
               f"{best(key, 'window_s', reads) * 1e3:.0f} ms ({r['window_ticks']} ticks)")
-    print(f"   ratios {args.hours:g} h / 1 min: /params {best('long', 'params_s', reads) / best('minute', 'params_s', reads):.2f}, "
-          f"30 s window {best('long', 'window_s', reads) / best('minute', 'window_s', reads):.2f}")
+    params_ratio = best("long", "params_s", reads) / best("minute", "params_s", reads)
+    window_ratio = best("long", "window_s", reads) / best("minute", "window_s", reads)
+    print(f"   ratios {args.hours:g} h / 1 min: /params {params_ratio:.2f}, 30 s window {window_ratio:.2f}")
 
 
 if __name__ == "__main__":

@@ -235,17 +235,19 @@ class ChunkTable(Sequence[ChunkInfo]):
 
 def _gather(buf: np.ndarray, at: np.ndarray, width: int) -> np.ndarray:
     """Little-endian unsigned integers of ``width`` bytes at the byte offsets ``at`` of ``buf``."""
-    raw = buf[at[:, None] + np.arange(width)]
-    return np.ascontiguousarray(raw).view(f"<u{width}").ravel()
+    rows = np.lib.stride_tricks.sliding_window_view(buf, width)[at]  # one row copy per value
+    return rows.view(f"<u{width}").ravel()
 
 
-def chunk_table(data: bytes, bodies: Sequence[int], ends: Sequence[int]) -> ChunkTable:
+def chunk_table(data: bytes, bodies: Sequence[int] | np.ndarray, ends: Sequence[int] | np.ndarray) -> ChunkTable:
     """The Chunk Index records whose bodies span ``bodies[i]:ends[i]`` of ``data``, parsed with numpy.
 
     Raises IndexError_ when a record is cut or inconsistent (the caller then scans the file), or
     when a chunk lists a channel twice (parsed one by one instead, as before: last one wins).
     """
     buf = np.frombuffer(data, dtype=np.uint8)
+    if len(bodies) == 0:
+        buf = np.zeros(8, dtype=np.uint8)  # nothing to read; the gathers below need a window's length
     pos = np.asarray(bodies, dtype=np.int64)
     rec_end = np.asarray(ends, dtype=np.int64)
     n = len(pos)
@@ -268,7 +270,8 @@ def chunk_table(data: bytes, bodies: Sequence[int], ends: Sequence[int]) -> Chun
         compressed, uncompressed = _gather(buf, q, 8).astype(np.int64), _gather(buf, q + 8, 8).astype(np.int64)
         names: list[str] = []
         code = np.zeros(n, dtype=np.int64)
-        for width in np.unique(name_len).tolist():
+        widths = [int(name_len[0])] if n and (name_len == name_len[0]).all() else np.unique(name_len).tolist()
+        for width in widths:  # one name in all chunks (ours): one pass
             rows = np.flatnonzero(name_len == width)
             if width > 8:  # no such compression in MCAP today: one by one
                 keys = [bytes(data[a:a + width]) for a in (p[rows] + 12).tolist()]
@@ -276,10 +279,13 @@ def chunk_table(data: bytes, bodies: Sequence[int], ends: Sequence[int]) -> Chun
                 code[rows] = [len(names) + uniq.index(key) for key in keys]
                 names += [key.decode() for key in uniq]
                 continue
-            packed = _gather(np.concatenate([buf, np.zeros(8, np.uint8)]), p[rows] + 12, 8) if width else \
-                np.zeros(len(rows), np.uint64)
-            packed = packed & np.uint64((1 << (8 * width)) - 1)
-            values, inverse = np.unique(packed, return_inverse=True)
+            packed = np.zeros(len(rows), np.uint64)
+            for i in range(width):
+                packed |= buf[p[rows] + 12 + i].astype(np.uint64) << np.uint64(8 * i)
+            if (packed == packed[0]).all():
+                values, inverse = packed[:1], np.zeros(len(rows), dtype=np.int64)
+            else:
+                values, inverse = np.unique(packed, return_inverse=True)
             code[rows] = len(names) + inverse.ravel()
             names += [int(v).to_bytes(8, "little")[:width].decode() for v in values.tolist()]
         k = map_len // 10
@@ -291,7 +297,8 @@ def chunk_table(data: bytes, bodies: Sequence[int], ends: Sequence[int]) -> Chun
         raise IndexError_(f"chunk index records unreadable: {exc}") from None
     except IndexError as exc:  # numpy: an offset out of the summary
         raise IndexError_(f"chunk index record overruns the summary: {exc}") from None
-    if len(row) and len(np.unique(row * 65536 + cid)) != len(row):
+    pairs = np.sort(row * 65536 + cid)
+    if len(pairs) > 1 and bool((pairs[1:] == pairs[:-1]).any()):
         raise IndexError_("a chunk index lists a channel twice")
     # Counts: each Message Index record runs to the next one (by offset) or to the end of the chunk's.
     order = np.lexsort((off, row))
@@ -345,22 +352,22 @@ def read_summary(fh: IO[bytes], size: int) -> LogIndex:
     fh.seek(summary_start)
     data = fh.read(footer_at - summary_start)
     index = LogIndex(size, from_summary=True, complete=True)
-    bodies: list[int] = []
-    ends: list[int] = []
+    records: list[int] = []  # where each Chunk Index record starts
     metadata_at: list[tuple[int, int]] = []
-    head_of, add_body, add_end = _RECORD_HEAD.unpack_from, bodies.append, ends.append
+    head_of, add = _RECORD_HEAD.unpack_from, records.append
     pos, n = 0, len(data)
     while pos < n:  # one pass over the summary; Chunk Index records (nearly all of it) only located here
         if pos + 9 > n:
             raise IndexError_("summary record cut")
         op, length = head_of(data, pos)
+        if op == OP_CHUNK_INDEX:
+            add(pos)
+            pos += 9 + length
+            continue
         body_at, end = pos + 9, pos + 9 + length
         if end > n:
             raise IndexError_("summary record overruns the summary")
-        if op == OP_CHUNK_INDEX:
-            add_body(body_at)
-            add_end(end)
-        elif op == OP_SCHEMA:
+        if op == OP_SCHEMA:
             s = _record(Schema, data[body_at:end])
             index.schemas[s.id] = s
         elif op == OP_CHANNEL:
@@ -372,12 +379,17 @@ def read_summary(fh: IO[bytes], size: int) -> LogIndex:
             off, rec_len = struct.unpack_from("<QQ", data, body_at)
             metadata_at.append((off, rec_len - 9))
         pos = end
+    if pos > n:
+        raise IndexError_("summary record overruns the summary")
+    at = np.asarray(records, dtype=np.int64)
+    bodies = at + 9
+    ends = bodies + _gather(np.frombuffer(data, dtype=np.uint8), at + 1, 8).astype(np.int64) if records else bodies
     try:
         index.chunks = chunk_table(data, bodies, ends)
     except IndexError_ as exc:
         if "twice" not in str(exc):
             raise
-        chunks = [_parse_chunk_index(data, b, e) for b, e in zip(bodies, ends, strict=True)]
+        chunks = [_parse_chunk_index(data, b, e) for b, e in zip(bodies.tolist(), ends.tolist(), strict=True)]
         index.chunks = sorted(chunks, key=lambda c: c.offset)
     if not index.chunks and index.statistics is not None and index.statistics.message_count:
         raise IndexError_("the summary has no chunk index")  # unindexed file: the scan finds the messages
