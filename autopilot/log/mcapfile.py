@@ -262,11 +262,11 @@ class McapFile:
             offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
                                          group_length=s.count - start))
 
-        def serialized(opcode: int, data: bytes | bytearray) -> bytes:
+        def serialized(opcode: int, data: bytearray) -> memoryview:
             if data:
                 offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + len(head),
                                              group_length=len(data)))
-            return bytes(data)
+            return memoryview(data)  # not copied: hours of Chunk Index records are megabytes
 
         counts = {cid: n for cid, n in self.channel_counts().items() if n}
         total = sum(counts.values())
@@ -291,7 +291,13 @@ class McapFile:
         s = RecordBuilder()
         for off in offsets:
             off.write(s)
-        summary = head + chunk_indexes + tail + s.end()
+        # Written part by part, the CRC chained over them: joining them would copy the Chunk Index
+        # records twice more at close (+4x their size in memory for a 4-hour session: bench_log_hours).
+        parts = (head, chunk_indexes, tail, s.end())
         footer_head = _FOOTER_HEAD.pack(Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start)
-        crc = zlib.crc32(footer_head, zlib.crc32(summary))
-        self._out.write(summary + footer_head + _U32.pack(crc) + MAGIC)
+        crc = 0
+        for part in (*parts, footer_head):
+            crc = zlib.crc32(part, crc)
+        for part in parts:
+            self._out.write(part)
+        self._out.write(footer_head + _U32.pack(crc) + MAGIC)
