@@ -219,17 +219,24 @@ class ChunkTable(Sequence[ChunkInfo]):
         made = self._made
         todo = [i for i in rows if made[i] is None]
         if todo:
-            c, e, first = self._c, self._e, self._first
+            c, e = self._c, self._e
             at = np.asarray(todo, dtype=np.int64)
             cols = [c[k][at].tolist() for k in ("start", "end", "offset", "length", "code", "compressed",
                                                  "uncompressed", "index_length", "unknown")]
-            cids, offs, counts = e["cid"].tolist(), e["off"].tolist(), e["count"].tolist()
-            lo, hi = first[at].tolist(), first[at + 1].tolist()
-            for i, a, b, start, stop, off, length, code, comp, uncomp, ix_len, unknown in zip(
-                    todo, lo, hi, *cols, strict=True):
-                offsets = dict(zip(cids[a:b], offs[a:b], strict=True))
-                made[i] = ChunkInfo(start, stop, off, length, self._names[code], comp, uncomp, offsets, ix_len,
-                                    None if unknown else dict(zip(cids[a:b], counts[a:b], strict=True)))
+            lo = self._first[at]
+            k = self._first[at + 1] - lo
+            bounds = np.concatenate(([0], np.cumsum(k)))
+            entries = np.repeat(lo - bounds[:-1], k) + np.arange(int(bounds[-1]))  # only these chunks' entries
+            cids, offs, counts = (e[name][entries].tolist() for name in ("cid", "off", "count"))
+            names = self._names
+            b = bounds.tolist()
+            for j, (i, start, stop, off, length, code, comp, uncomp, ix_len, unknown) in enumerate(
+                    zip(todo, *cols, strict=True)):
+                p, q = b[j], b[j + 1]
+                ids = cids[p:q]
+                offsets = dict(zip(ids, offs[p:q], strict=True))
+                made[i] = ChunkInfo(start, stop, off, length, names[code], comp, uncomp, offsets, ix_len,
+                                    None if unknown else dict(zip(ids, counts[p:q], strict=True)))
         return [made[i] for i in rows]  # type: ignore[misc]
 
 
