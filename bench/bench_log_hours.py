@@ -205,7 +205,7 @@ class Session:
 
 def writer_figures(logger: Any) -> dict[str, int]:
     m = logger._mcap  # the writer's own state: what it keeps for the summary
-    return {"chunk_index_bytes": len(m._chunk_index_data), "chunks": m._chunk_count,
+    return {"chunk_index_bytes": m.chunk_index_bytes, "chunks": m._chunk_count,
             "metadata_indexes": len(m._metadata_indexes)}
 
 

@@ -58,6 +58,8 @@ _U64 = struct.Struct("<Q")
 _FOOTER_HEAD = struct.Struct("<BQQQ")
 _LITTLE = sys.byteorder == "little"
 _NO_TIME = 1 << 64
+#: Largest block of serialized Chunk Index records (about 2 500 chunks, ten minutes of a vehicle log).
+_INDEX_BLOCK = 256 * 1024
 
 
 def _compressor(name: str) -> tuple[str, Callable[[bytes | bytearray], bytes]]:
@@ -101,8 +103,11 @@ class McapFile:
         self._data_crc = 0
         self._pos = 0  # bytes written to the stream so far
         # The summary's Chunk Index records, serialized as each chunk is written: an hours-long session
-        # at four chunks a second keeps ~130 bytes per chunk here instead of a record object (~1 kB).
-        self._chunk_index_data = bytearray()
+        # at four chunks a second keeps ~100 bytes per chunk here instead of a record object (~1 kB).
+        # In blocks of at most _INDEX_BLOCK bytes: one ever-growing buffer is reallocated (copied) as it
+        # grows, and the allocator kept the old copies resident (+3.8 MB at 3.7 MB of records in a
+        # 4-hour session, bench/bench_log_hours.py).
+        self._chunk_index_blocks: list[bytearray] = [bytearray()]
         self._chunk_count = 0
         self._metadata_indexes: list[MetadataIndex] = []
         self._start = _NO_TIME
@@ -222,10 +227,19 @@ class McapFile:
             message_start_time=c_start, message_end_time=c_end, chunk_start_offset=chunk_start,
             chunk_length=chunk_length, message_index_offsets=offsets, message_index_length=len(index_data),
             compression=self.compression, compressed_size=len(compressed), uncompressed_size=len(records)).write(b)
-        self._chunk_index_data += b.end()
+        block = self._chunk_index_blocks[-1]
+        if len(block) >= _INDEX_BLOCK:
+            block = bytearray()
+            self._chunk_index_blocks.append(block)
+        block += b.end()
         self._chunk_count += 1
         self._start = min(self._start, c_start)
         self._end = max(self._end, c_end)
+
+    @property
+    def chunk_index_bytes(self) -> int:
+        """Bytes of Chunk Index records kept for the summary (the one part of the writer that grows)."""
+        return sum(len(b) for b in self._chunk_index_blocks)
 
     def flush(self, *, fsync: bool = False) -> None:
         """Close the open chunk and hand everything to the OS (a SIGKILL then loses none of it).
@@ -262,11 +276,12 @@ class McapFile:
             offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
                                          group_length=s.count - start))
 
-        def serialized(opcode: int, data: bytearray) -> memoryview:
-            if data:
+        def serialized(opcode: int, blocks: list[bytearray]) -> list[bytearray]:
+            length = sum(len(b) for b in blocks)
+            if length:
                 offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + len(head),
-                                             group_length=len(data)))
-            return memoryview(data)  # not copied: hours of Chunk Index records are megabytes
+                                             group_length=length))
+            return blocks  # not joined: hours of Chunk Index records are megabytes
 
         counts = {cid: n for cid, n in self.channel_counts().items() if n}
         total = sum(counts.values())
@@ -278,9 +293,9 @@ class McapFile:
             message_end_time=self._end if total else 0, message_start_time=self._start if total else 0,
             metadata_count=len(self._metadata_indexes), schema_count=len(self._schemas))])
         head = s.end()
-        chunk_indexes = serialized(Opcode.CHUNK_INDEX, self._chunk_index_data)
+        chunk_indexes = serialized(Opcode.CHUNK_INDEX, self._chunk_index_blocks)
         s = RecordBuilder()
-        start = len(head) + len(chunk_indexes)
+        start = len(head) + sum(len(b) for b in chunk_indexes)
         for rec in self._metadata_indexes:
             rec.write(s)
         if self._metadata_indexes:
@@ -293,7 +308,7 @@ class McapFile:
             off.write(s)
         # Written part by part, the CRC chained over them: joining them would copy the Chunk Index
         # records twice more at close (+4x their size in memory for a 4-hour session: bench_log_hours).
-        parts = (head, chunk_indexes, tail, s.end())
+        parts = (head, *chunk_indexes, tail, s.end())
         footer_head = _FOOTER_HEAD.pack(Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start)
         crc = 0
         for part in (*parts, footer_head):

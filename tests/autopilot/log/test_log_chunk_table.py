@@ -177,3 +177,31 @@ def test_cut_or_odd_records_are_refused_for_the_scan() -> None:
     twice = _body(1, 2, 100, 50, [(1, 150), (1, 181)], 78, b"zstd", 40, 90)
     with pytest.raises(IndexError_, match="twice"):
         chunk_table(twice, [0], [len(twice)])
+
+
+def test_chunk_index_records_kept_in_blocks_make_one_valid_summary(tmp_path: Path,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """The writer keeps the records in blocks (no ever-growing buffer); the summary joins them seamlessly."""
+    from mcap.reader import make_reader
+
+    from autopilot.log import mcapfile
+
+    monkeypatch.setattr(mcapfile, "_INDEX_BLOCK", 1000)  # ~10 records a block: many block boundaries
+    path = tmp_path / "blocks.mcap"
+    with RunLogger(path=path, threaded=False) as logger:
+        for k in range(400):
+            logger.log(TOPIC_TICK, {"tick": k, "t_sim": k * 0.01}, T0 + k * TICK)
+            if k % 7 == 0:
+                logger.event(f"event {k}", log_time_ns=T0 + k * TICK + 1)
+            logger.flush()  # one chunk per tick
+        blocks = logger._mcap._chunk_index_blocks
+        assert len(blocks) > 30 and logger._mcap.chunk_index_bytes == sum(len(b) for b in blocks)
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and len(summary.chunk_indexes) == 400
+        assert sum(1 for _ in reader.iter_messages()) == 400 + 58
+    index = read_index(path)
+    with open(path, "rb") as fh:
+        assert index.from_summary and list(index.chunks) == scan(fh, index.size).chunks
+    assert len(index.select(index.channel_ids({TOPIC_LOG}))) == 58
