@@ -431,8 +431,13 @@ def run(args: Any, long_log: Path, minute_log: Path, rt_log: Path) -> None:
           f"{rt['chunks'] / rt['elapsed_s']:.2f}/s (accelerated: {s[-1]['chunks'] / s[-1]['log_s']:.2f}/s); "
           f"dropped {rt['dropped']}, ticks late by > 10 ms {rt['late_ticks']}")
     print("   VmRSS every 10 s: " + ", ".join(f"{x['rss'] / 1e6:.1f}" for x in rs) + " MB")
-    print(f"   growth per hour (slope from 20 s on, extrapolated): VmRSS {mb(g_rss_rt)}/h, of which Chunk Index "
-          f"{mb(g_ci_rt)}/h (accelerated: {mb(g_rss)}/h, {mb(g_ci)}/h)")
+    a, b = rs[0], rs[-1]
+    print(f"   from {a['log_s']:.0f} s to {b['log_s']:.0f} s: VmRSS {(b['rss'] - a['rss']) / 1e6:+.2f} MB, Chunk Index "
+          f"{(b['chunk_index_bytes'] - a['chunk_index_bytes']) / 1e6:+.3f} MB, Python allocated blocks "
+          f"{b['blocks'] - a['blocks']:+d}")
+    print(f"   extrapolated per hour (slope from 20 s on; VmRSS moves by 4 kB pages, so over {args.realtime:g} s this "
+          f"is within the allocator's noise): VmRSS {mb(g_rss_rt)}/h, of which Chunk Index {mb(g_ci_rt)}/h "
+          f"(accelerated, over {args.hours:g} h: {mb(g_rss)}/h, {mb(g_ci)}/h)")
 
     print(f"\n3. opening, fresh processes, {args.rounds} interleaved rounds (best of each printed)", flush=True)
     opens: dict[str, list[dict[str, Any]]] = {"long": [], "minute": []}
