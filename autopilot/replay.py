@@ -351,7 +351,7 @@ def replay_file(path: Path, overrides_sets: Sequence[Mapping[str, float] | None]
     checked = False
     # Stepping the controller is the work here (about 11 µs a tick): the decoding goes to worker
     # processes beside it, even for CDR ticks that one process would read fastest on its own.
-    workers = available_cores() if sum(c.compressed_size for c in index.chunks) >= PARALLEL_MIN_BYTES else 1
+    workers = available_cores() if path.stat().st_size >= PARALLEL_MIN_BYTES else 1
     for piece in iter_batches(path, (TOPIC_TICK,), index=index, progress=progress, workers=workers):
         ticks = piece.get(TOPIC_TICK)
         if ticks is None or not len(ticks):
