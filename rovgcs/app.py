@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Callable, Iterable
 from typing import Any, ClassVar
 
@@ -23,7 +24,7 @@ from textual.signal import Signal
 from rovgcs import messages as m
 from rovgcs.gcs_loss import BridgeFailsafe, behind_bridge, vehicle_alone
 from rovgcs.model import GcsModel, LogLine
-from rovgcs.prearm import add_prearm, is_prearm
+from rovgcs.prearm import add_prearm, is_prearm, stamp
 from rovgcs.screens.dashboard import DashboardScreen
 from rovgcs.screens.inspector import InspectorScreen
 from rovgcs.screens.mission import MissionScreen
@@ -215,7 +216,8 @@ class GcsApp(App[int]):
         text = message.text
         model = self.model
         if is_prearm(text):
-            model.prearm, model.prearm_time = add_prearm(model.prearm, model.prearm_time, text, message.vehicle_time)
+            at = stamp(message.vehicle_time, time.monotonic())
+            model.prearm, model.prearm_time = add_prearm(model.prearm, model.prearm_time, text, at)
         elif text.lower().startswith("failsafe:"):
             model.failsafe_text = text.split(":", 1)[1].strip()
         elif text.lower().startswith("failsafe") and "cleared" in text:

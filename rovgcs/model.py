@@ -51,7 +51,7 @@ class GcsModel:
     #: The vehicle's last pre-arm failures ("PreArm: …" STATUSTEXTs, as ArduPilot sends them) and
     #: the vehicle time they came; cleared when it arms.
     prearm: list[str] = field(default_factory=list)
-    prearm_time: float | None = None
+    prearm_time: tuple[str, float] | None = None  #: (clock, s) of the group: rovgcs.prearm.stamp
     #: The vehicle's last failsafe announcement ("Failsafe: …"), "" when none is active.
     failsafe_text: str = ""
     #: (mission seq, vehicle time it became current) when the change was seen, for the hold countdown.

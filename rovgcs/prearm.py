@@ -5,6 +5,9 @@ again at each attempt (ArduPilot also repeats them every 30 s while disarmed). T
 belong together; a later check replaces them. The texts of one check may arrive well apart on a
 loaded link, so a check is not recognised by a fixed short gap but by a repeat: a failure already
 in the group starts the next check. Texts :data:`GROUP_WINDOW` s apart never belong together.
+
+Texts are timed by the vehicle's clock when the GCS knows it (time-stamped telemetry heard), else
+by the GCS's own (:func:`stamp`); texts timed by different clocks never belong together.
 """
 
 from __future__ import annotations
@@ -24,11 +27,22 @@ def is_prearm(text: str) -> bool:
     return text.startswith(PREFIX)
 
 
-def add_prearm(group: list[str], group_time: float | None, text: str, t: float) -> tuple[list[str], float]:
-    """The group and its time once ``text`` (a ``PreArm:`` line at vehicle time ``t``) is taken in."""
+#: When a pre-arm text arrived: (clock, seconds), the clock ``vehicle`` or ``gcs``.
+Stamp = tuple[str, float]
+
+
+def stamp(vehicle_time: float, gcs_time: float) -> Stamp:
+    """The time a text is grouped by: the vehicle's when known (NaN before any time-stamped
+    telemetry), else the GCS's clock at its arrival."""
+    return ("vehicle", vehicle_time) if math.isfinite(vehicle_time) else ("gcs", gcs_time)
+
+
+def add_prearm(group: list[str], group_time: Stamp | None, text: str, t: Stamp) -> tuple[list[str], Stamp]:
+    """The group and its time once ``text`` (a ``PreArm:`` line arrived at ``t``) is taken in."""
     failure = text.removeprefix(PREFIX).strip()
-    new_check = (group_time is None or math.isnan(t) or math.isnan(group_time)
-                 or abs(t - group_time) > GROUP_WINDOW or failure in group)
+    new_check = (group_time is None or group_time[0] != t[0] or not math.isfinite(t[1])
+                 or not math.isfinite(group_time[1]) or abs(t[1] - group_time[1]) > GROUP_WINDOW
+                 or failure in group)
     if new_check:
         return [failure], t
     return (group if len(group) >= MAX_FAILURES else [*group, failure]), t
