@@ -106,7 +106,8 @@ def run_report(result: RunResult, path: Path) -> Path:
     _mark_events(c, result)
     c.legend(loc="upper right", fontsize=8)
     c.text(0.005, 0.02, "(c) adaptive parameters", transform=c.transAxes, fontsize=9)
-    fig.subplots_adjust(left=0.075, right=0.985, top=0.965, bottom=0.06, hspace=0.16)  # fixed: tight_layout drew the hour twice (+0.85 s)
+    # Fixed margins: tight_layout draws the whole figure once more to measure it (+0.85 s for an hour).
+    fig.subplots_adjust(left=0.075, right=0.985, top=0.965, bottom=0.06, hspace=0.16)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
