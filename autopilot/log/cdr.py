@@ -62,7 +62,15 @@ class CdrLayout:
     # --- writing ------------------------------------------------------------------------------
     @functools.cached_property
     def pack(self) -> Callable[[Mapping[str, Any]], bytes]:
-        """``pack(payload) -> bytes``: see :meth:`pack_payload`; a closure, as it runs for every message."""
+        """``pack(payload) -> bytes``: the CDR record of ``payload`` (a dict with every field; extra
+        keys are ignored). Built once per layout as a closure: it runs for every logged message.
+
+        A float field that is None or absent is written as NaN (the log's "no value", which JSON logs
+        wrote as null): CDR has no absent field, and a tick without one diagnostic keeps the others.
+        An integral float in an integer field is accepted; a boolean field takes the value's truth
+        (as ``bool()`` does, which the payload builders apply). Anything else that does not fit (an
+        integer or boolean missing, a string, a value out of range) raises :class:`CdrError`.
+        """
         spack = self._struct.pack
         get = operator.itemgetter(*self.names) if len(self.names) > 1 else (lambda p: (p[self.names[0]],))
         slow = self._coerced
@@ -73,19 +81,7 @@ class CdrLayout:
             except (struct.error, KeyError, TypeError, IndexError):
                 return spack(HEADER_LE, *slow(payload))
 
-        pack.__doc__ = self.pack_payload.__doc__
         return pack
-
-    def pack_payload(self, payload: Mapping[str, Any]) -> bytes:
-        """The CDR record of ``payload`` (a dict with every field; extra keys are ignored).
-
-        A float field that is None or absent is written as NaN (the log's "no value", which JSON logs
-        wrote as null): CDR has no absent field, and a tick without one diagnostic keeps the others.
-        An integral float in an integer field is accepted; a boolean field takes the value's truth
-        (as ``bool()`` does, which the payload builders apply). Anything else that does not fit (an
-        integer or boolean missing, a string, a value out of range) raises :class:`CdrError`.
-        """
-        return self.pack(payload)
 
     def _coerced(self, payload: Mapping[str, Any]) -> list[Any]:
         """The slow path of :meth:`pack`: each value converted on its own, or the reason it cannot be."""
@@ -138,14 +134,6 @@ class CdrLayout:
             for n in self.names:
                 rows[n][big] = swapped[n]
         return rows
-
-    def block(self, raw: np.ndarray) -> np.ndarray:
-        """Records in ``raw`` as a float64 array (messages × fields), the reader's column block."""
-        rows = self.records(raw)
-        out = np.empty((rows.size, len(self.names)))
-        for j, n in enumerate(self.names):
-            out[:, j] = rows[n]
-        return out
 
 
 def _fields(definition: str) -> list[tuple[str, str]] | None:

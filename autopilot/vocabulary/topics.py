@@ -21,6 +21,7 @@ legitimately be NaN are ``nullable``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -387,8 +388,6 @@ def all_json(topics: Mapping[str, Topic] = TOPICS) -> dict[str, Topic]:
     """The vocabulary as logs written before the CDR topics had it: every topic JSON (schema names in
     the dotted form). ``RunLogger(topics=all_json())`` writes such a log; the tests and benchmarks use
     it to check that older logs still read, and what the CDR topics gained."""
-    import dataclasses
-
     return {name: dataclasses.replace(t, schema_name=t.schema_name.replace("/msg/", "."),
                                       message_encoding=MESSAGE_ENCODING) for name, t in topics.items()}
 

@@ -35,6 +35,12 @@ def _value(typ: str) -> st.SearchStrategy[object]:
     return st.integers(0, (1 << _URANGES[typ]) - 1)
 
 
+def block(layout: cdr.CdrLayout, raw: bytes) -> np.ndarray:
+    """The records in ``raw`` as float64, messages × fields (as the reader's columns hold them)."""
+    rows = layout.records(np.frombuffer(raw, np.uint8))
+    return np.column_stack([rows[n].astype(np.float64) for n in layout.names])
+
+
 @st.composite
 def messages(draw: st.DrawFn) -> tuple[str, dict[str, object]]:
     types_ = draw(st.lists(st.sampled_from(TYPES), min_size=1, max_size=12))
@@ -43,7 +49,11 @@ def messages(draw: st.DrawFn) -> tuple[str, dict[str, object]]:
     return text, {n: draw(_value(t)) for n, t in zip(names, types_, strict=True)}
 
 
-@settings(max_examples=150, deadline=None)
+#: Derandomised (the same examples in CI every run), as the project's other property tests.
+PROPERTY = settings(deadline=None, derandomize=True, database=None)
+
+
+@settings(PROPERTY, max_examples=150)
 @given(messages())
 def test_records_are_byte_for_byte_those_of_the_mcap_projects_ros2_encoder(msg) -> None:
     text, values = msg
@@ -53,10 +63,10 @@ def test_records_are_byte_for_byte_those_of_the_mcap_projects_ros2_encoder(msg) 
     assert layout.pack(values) == theirs
     decoded = generate_dynamic("t/msg/T", text)["t/msg/T"](theirs)
     assert layout.unpack(theirs) == {n: getattr(decoded, n) for n in layout.names}
-    block = layout.block(np.frombuffer(theirs * 3, np.uint8))
-    assert block.shape == (3, len(layout.names))
+    got = block(layout, theirs * 3)
+    assert got.shape == (3, len(layout.names))
     for j, n in enumerate(layout.names):
-        assert all(v == float(values[n]) for v in block[:, j]), n
+        assert all(v == float(values[n]) for v in got[:, j]), n
 
 
 def test_doubles_come_back_bit_for_bit_nan_and_signed_zero_included() -> None:
@@ -64,7 +74,7 @@ def test_doubles_come_back_bit_for_bit_nan_and_signed_zero_included() -> None:
     assert layout is not None
     specials = [math.nan, -0.0, math.inf, -math.inf, 5e-324, 1.7976931348623157e308, 0.1 + 0.2]
     raw = b"".join(layout.pack(dict.fromkeys(layout.names, v)) for v in specials)
-    got = layout.block(np.frombuffer(raw, np.uint8))
+    got = block(layout, raw)
     assert got[:, 1].view(np.uint64).tolist() == np.array(specials).view(np.uint64).tolist()
 
 
@@ -73,7 +83,7 @@ def test_big_endian_records_of_another_writer_are_read_in_their_order() -> None:
     assert layout is not None
     little = layout.pack({"a": 1.25, "b": -7, "c": True})
     big = b"\x00\x00\x00\x00" + struct.pack(">dib", 2.5, 9, 0) + b"\x00" * (layout.size - 17)
-    got = layout.block(np.frombuffer(little + big, np.uint8))
+    got = block(layout, little + big)
     assert got.tolist() == [[1.25, -7.0, 1.0], [2.5, 9.0, 0.0]]
 
 
@@ -131,3 +141,42 @@ def test_hostile_records_in_a_log_are_counted_and_the_others_read(tmp_path: Path
     assert truth.z.tolist() == [float(k) for k in kept]
     assert truth.log_time_ns.tolist() == [1000 + k for k in kept]
     assert run.undecodable == len(bad)
+
+
+@settings(PROPERTY, max_examples=200)
+@given(st.text(alphabet=st.sampled_from(list("float64 int32 bool uint8 name=#[]/\n_x1MSG:=====")), max_size=200)
+       | st.text(max_size=200))
+def test_any_definition_text_gives_a_layout_or_none_never_an_error(text: str) -> None:
+    """A foreign file's schema is hostile input too: whatever its text, the reader gets a layout
+    (then one whose fields are all primitives) or None (the channel is not read as columns)."""
+    layout = cdr.layout(text)
+    if layout is not None:
+        assert layout.names and all(n.isidentifier() for n in layout.names)
+        assert layout.dtype.itemsize == layout.size >= 4
+
+
+@settings(PROPERTY, max_examples=30)
+@given(st.lists(st.one_of(st.integers(0, 1000), st.binary(max_size=90)), min_size=1, max_size=30))
+def test_a_cdr_channel_of_hostile_records_never_stops_the_reader(tmp_path_factory: pytest.TempPathFactory,
+                                                                  messages: list[int | bytes]) -> None:
+    """Good records (an integer k: z = k) among arbitrary bytes of any length: the file reads, every
+    message is either a row or counted undecodable, and every good record is among the rows."""
+    from mcap.writer import CompressionType, Writer
+
+    t = TOPICS[TOPIC_TRUTH]
+    layout = cdr.layout(t.ros2_definition)
+    assert layout is not None
+    path = tmp_path_factory.mktemp("hostile") / "foreign.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh, compression=CompressionType.ZSTD)
+        w.start()
+        cid = w.register_channel(TOPIC_TRUTH, "cdr", w.register_schema(t.schema_name, "ros2msg", t.schema_bytes))
+        for i, m in enumerate(messages):
+            data = layout.pack(dict.fromkeys(layout.names, float(m))) if isinstance(m, int) else m
+            w.add_message(cid, log_time=1000 + i, data=data, publish_time=1000 + i)
+        w.finish()
+    run = load_run(path)
+    z = run.topic(TOPIC_TRUTH).z.tolist()
+    assert len(z) + run.undecodable == len(messages)
+    good = iter(z)
+    assert all(any(v == float(m) for v in good) for m in messages if isinstance(m, int)), "a good record lost"
