@@ -4,7 +4,7 @@ The 100 Hz topics (``/controller/tick``, ``/sitl/truth``) hold only numbers, int
 They are written as ROS 2 messages: MCAP message encoding ``cdr``, schema encoding ``ros2msg`` (the
 ``.msg`` text the vocabulary generates), which Foxglove and the ``mcap-ros2-support`` decoder read
 as they are. Such a message has the same size every time, so the reader turns a chunk's messages
-into columns with one numpy view (:meth:`CdrLayout.block`) instead of parsing text: reading an hour
+into columns with one numpy view (:meth:`CdrLayout.records`) instead of parsing text: reading an hour
 of log costs little more than decompressing it (docs/logs.md measures both encodings).
 
 The layout is the one of OMG CDR (XCDR1) as ROS 2 serialises it: a 4-byte encapsulation header
