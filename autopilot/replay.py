@@ -34,10 +34,12 @@ import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
+from autopilot import tickcheck
 from autopilot.core.controller import ControlInputs, DepthController
 from autopilot.log.index import LogIndex, read_index
 from autopilot.log.progress import Progress, TerminalProgress
@@ -51,6 +53,7 @@ from autopilot.log.reader import (
     iter_batches,
     load_indexed,
 )
+from autopilot.tickcheck import RESTORED_FIELDS, same_bits
 from autopilot.vocabulary import params as vocab
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_MISSION, TOPIC_PARAMS, TOPIC_TICK, TOPICS
 
@@ -64,11 +67,12 @@ INPUT_FIELDS = ("tick", "t_sim", "dt", "depth_meas", "ref", "ref_rate", "roll", 
                 "params_version")
 #: Tick fields compared with the replay, in the order a mismatch is looked for.
 COMPARED_FIELDS = TOPICS[TOPIC_TICK].group("internals") + TOPICS[TOPIC_TICK].group("outputs")
-#: ControlOutputs → the compared values, in COMPARED_FIELDS order (the log's names are its attributes).
-_OUTPUTS_OF = operator.attrgetter(*COMPARED_FIELDS)
+#: The rest of the controller's state: compared too, after the others, when the log has them (newer logs).
+STATE_FIELDS = TOPICS[TOPIC_TICK].group("state")
 #: Output signals a what-if (``--set``) reports on: the commanded thrust first.
 THRUST_FIELDS = ("force_cmd", "force", "volts1", "volts2")
 _UNITS = {"force_cmd": "N", "force": "N", "volts1": "V", "volts2": "V"}
+_WHAT = {False: "outputs and internals", True: "outputs, internals and state values"}
 #: Parameters whose change open-loop replay cannot represent: the log's ticks fix the loop rate.
 FIXED_BY_LOG = ("LOOP_RATE_HZ",)
 
@@ -116,6 +120,10 @@ class Replay:
     param_changes: list[tuple[int, int]] = field(default_factory=list)  #: (tick, version) applied
     overrides: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    fields: tuple[str, ...] = COMPARED_FIELDS  #: the signals compared (the state fields too, when logged)
+    #: ticks the controller was stepped through one by one; the others were checked as a batch from
+    #: the logged state (:mod:`autopilot.tickcheck`)
+    stepped: int = 0
 
     def __len__(self) -> int:
         return len(self.ticks)
@@ -127,14 +135,14 @@ class Replay:
             return None
         bad = np.zeros(n, dtype=bool)
         per_field = {}
-        for name in COMPARED_FIELDS:
+        for name in self.fields:
             differs = ~same_bits(self.logged[name], self.replayed[name])
             per_field[name] = differs
             bad |= differs
         if not bad.any():
             return None
         i = int(np.argmax(bad))
-        names = [name for name in COMPARED_FIELDS if per_field[name][i]]
+        names = [name for name in self.fields if per_field[name][i]]
         return Mismatch(i, int(self.ticks[i]), float(self.t_sim[i]), names[0],
                         float(self.logged[names[0]][i]), float(self.replayed[names[0]][i]), tuple(names[1:]))
 
@@ -156,13 +164,6 @@ class Replay:
                 float(np.sqrt(np.mean(logged ** 2))) if logged.size else math.nan,
                 int(nz[0]) if nz.size else None))
         return out
-
-
-def same_bits(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Element-wise: the same IEEE double (so 0.0 ≠ -0.0), or both NaN (the log keeps no NaN payload)."""
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    return (a.view(np.int64) == b.view(np.int64)) | (np.isnan(a) & np.isnan(b))
 
 
 def _rate_for(dt: float, candidates: Sequence[Any]) -> float | None:
@@ -196,9 +197,17 @@ class _Replayer:
 
     The whole of :func:`replay`'s work, so that a log can be replayed while it is being decoded
     (:func:`replay_file`) as well as from a loaded :class:`Run` (:func:`replay`).
+
+    A log whose ticks hold the controller's whole state (the ``state`` fields) and no what-if
+    (``overrides``) is checked tick by tick from the logged state, many ticks at once
+    (:mod:`autopilot.tickcheck`: the same verdict). The controller is still stepped where that does
+    not apply: over the first ticks (until a valid depth has started the estimators), at each
+    parameter change or new step h, to decide a tick the array code disagrees on, and from the
+    first tick that does not follow from its predecessor on (the replay diverges from the log there).
+    Logs without the state fields, and what-ifs, are stepped through from the start.
     """
 
-    def __init__(self, run: Run, overrides: Mapping[str, float] | None) -> None:
+    def __init__(self, run: Run, overrides: Mapping[str, float] | None, *, batch: bool = True) -> None:
         self.path = run.path
         self.params = run.params
         self.metadata = run.metadata
@@ -210,9 +219,17 @@ class _Replayer:
         self.version = 0
         self.notes: list[str] = []
         self.changes: list[tuple[int, int]] = []
-        self.blocks: list[np.ndarray] = []  #: ticks × COMPARED_FIELDS, one block per piece
+        #: what was replayed, stretch by stretch: (first, end, ticks × fields), or None where it
+        #: equals the log (positions count every tick fed)
+        self.stretches: list[tuple[int, int, np.ndarray | None]] = []
         self.last_tick: int | None = None
         self.count = 0
+        self.fields: tuple[str, ...] = COMPARED_FIELDS
+        self.batch = batch and not self.over
+        self.diverged = False  #: a replayed tick differed from the log: stepped from there on
+        self.stepped = 0  #: ticks stepped one by one (the rest were checked as a batch)
+        self._last: dict[str, Any] = {}  #: the previous piece's last record (its state, dt, version)
+        self._arrays: tuple[tuple[int, float], DepthController] | None = None
 
     def _values(self, version: int) -> dict[str, float]:
         try:
@@ -239,7 +256,7 @@ class _Replayer:
         return DepthController(self._in_force(initial))
 
     def feed(self, ticks: TopicData) -> None:
-        """Step the controller through the next logged ticks (continuing the previous piece)."""
+        """Replay the next logged ticks (continuing the previous piece)."""
         n = len(ticks)
         if n == 0:
             return
@@ -258,20 +275,41 @@ class _Replayer:
                               f"({gaps.size} gap(s) in the tick sequence, e.g. dropped messages): "
                               "replay needs every tick")
         self.last_tick = int(counters[-1])
-        # Python values from the columns: the same doubles the JSON held (null is NaN already).
-        tick_l, dt_l, depth_l, ref_l, rate_l, roll_l, pitch_l, active_l, version_l = (
-            ticks[f].tolist() for f in ("tick", "dt", "depth_meas", "ref", "ref_rate", "roll", "pitch", "active",
-                                        "params_version"))
         if self.ctl is None:
-            self.ctl = self._start(int(version_l[0]), float(dt_l[0]))
+            if all(f in ticks for f in STATE_FIELDS):
+                self.fields = COMPARED_FIELDS + STATE_FIELDS
+            else:
+                self.batch = False
+            self.ctl = self._start(int(ticks["params_version"][0]), float(ticks["dt"][0]))
+        cols = {f: ticks[f] for f in (*INPUT_FIELDS, *self.fields)}
+        # Numbers of the schema's types only; anything else is stepped, which names the bad record.
+        batch = self.batch and not self.diverged and all(c.dtype.kind in "fiub" for c in cols.values())
+        try:
+            if batch:
+                self._check(cols, n)
+            else:
+                self._step(cols, 0, n)
+        finally:
+            self.count += n
+        self._last = {f: cols[f][-1].item() for f in (*RESTORED_FIELDS, "dt", "params_version")} if batch else {}
+
+    def _step(self, cols: Mapping[str, np.ndarray], lo: int, hi: int) -> None:
+        """Step the controller through ticks ``lo:hi`` of the piece, from its present state."""
+        if lo >= hi:
+            return
         ctl = self.ctl
+        assert ctl is not None
         step = ctl.step
+        # Python values from the columns: the same doubles the log held (null is NaN already).
+        tick_l, dt_l, depth_l, ref_l, rate_l, roll_l, pitch_l, active_l, version_l = (
+            cols[f][lo:hi].tolist() for f in ("tick", "dt", "depth_meas", "ref", "ref_rate", "roll", "pitch",
+                                              "active", "params_version"))
         # The tick loop does little but step the controller: its compared outputs go into one flat
         # list of floats (one C call a tick: no per-signal appends, and no ControlOutputs kept
-        # alive for the garbage collector to scan), made a float64 block once per piece.
+        # alive for the garbage collector to scan), made a float64 block once per stretch.
         outs: list[Any] = []
         keep = outs.extend
-        outputs_of = _OUTPUTS_OF
+        outputs_of = operator.attrgetter(*self.fields)
         inp = ControlInputs(0.0, 0.0)
         version = self.version
         i = 0
@@ -290,21 +328,107 @@ class _Replayer:
                 inp.active = active
                 keep(outputs_of(step(inp, dt)))
         except (KeyError, TypeError, ValueError) as exc:  # a malformed record, not a controller result
-            raise ReplayError(f"{self.path}: {TOPIC_TICK} message #{self.count + i} cannot be replayed: "
+            raise ReplayError(f"{self.path}: {TOPIC_TICK} message #{self.count + lo + i} cannot be replayed: "
                               f"{type(exc).__name__}: {exc}") from None
         finally:
             self.version = version
+            self.stepped += len(outs) // len(self.fields)
             if outs:
                 # None (never produced by the controller today) would become NaN, as before.
-                self.blocks.append(np.array(outs, dtype=np.float64).reshape(-1, len(COMPARED_FIELDS)))
-        self.count += n
+                block = np.array(outs, dtype=np.float64).reshape(-1, len(self.fields))
+                self.stretches.append((self.count + lo, self.count + lo + len(block), block))
+                if self.batch and not self.diverged and not all(
+                        same_bits(block[:, j], cols[f][lo:lo + len(block)]).all() for j, f in enumerate(self.fields)):
+                    self.diverged = True
 
-    def replayed(self) -> dict[str, np.ndarray]:
-        if not self.blocks:
-            return {name: np.zeros(0) for name in COMPARED_FIELDS}
-        block = np.concatenate(self.blocks) if len(self.blocks) > 1 else self.blocks[0]
-        self.blocks = [block]
-        return {name: np.ascontiguousarray(block[:, j]) for j, name in enumerate(COMPARED_FIELDS)}
+    def _as_logged(self, lo: int, hi: int) -> None:
+        """Ticks ``lo:hi`` of the piece replayed to exactly their logged values."""
+        first, end = self.count + lo, self.count + hi
+        if self.stretches and self.stretches[-1][2] is None and self.stretches[-1][1] == first:
+            first = self.stretches.pop()[0]
+        self.stretches.append((first, end, None))
+
+    def _check(self, cols: Mapping[str, np.ndarray], n: int) -> None:
+        """Check ticks ``0:n`` of the piece from their predecessors' records (see the class doc)."""
+        ctl = self.ctl
+        assert ctl is not None
+        a = 0
+        if not ctl.started:
+            # The fresh controller's own first ticks, up to the first valid depth (the estimators start).
+            valid = np.flatnonzero(np.isfinite(cols["depth_meas"]))
+            a = int(valid[0]) + 1 if valid.size else n
+            self._step(cols, 0, a)
+            if self.diverged or a == n:
+                self._step(cols, a, n)
+                return
+
+        def before(col: np.ndarray, last: Any) -> np.ndarray:  # each tick's predecessor's value
+            return col[a - 1:n - 1] if a else np.concatenate((np.asarray([last], dtype=col.dtype), col[:n - 1]))
+
+        prev = {f: before(cols[f], self._last.get(f)) for f in RESTORED_FIELDS}
+        dt, version = cols["dt"][a:], cols["params_version"][a:]
+        special = np.flatnonzero((dt != before(cols["dt"], self._last.get("dt")))
+                                 | (version != before(cols["params_version"], self._last.get("params_version"))))
+        if special.size > max(8, (n - a) // 100):
+            # A step h that changes all the time (a real-time log?): stepping is as fast.
+            self._resume(prev, 0)
+            self._step(cols, a, n)
+            return
+        lo = a
+        for t in [*(special + a).tolist(), n]:
+            if lo < t and self._check_stretch(cols, prev, a, lo, t):
+                return
+            if t == n:
+                break
+            # A parameter change or a new h: the controller, from the previous record, as it happened.
+            self._resume(prev, t - a)
+            self._step(cols, t, t + 1)
+            if self.diverged:
+                self._step(cols, t + 1, n)
+                return
+            lo = t + 1
+
+    def _resume(self, prev: Mapping[str, np.ndarray], j: int) -> None:
+        """The scalar controller in the state of record ``prev[...][j]`` (its parameters and h are in force)."""
+        assert self.ctl is not None
+        self.ctl.restore(SimpleNamespace(**{f: prev[f][j].item() for f in RESTORED_FIELDS}))
+
+    def _check_stretch(self, cols: Mapping[str, np.ndarray], prev: Mapping[str, np.ndarray], a: int, lo: int,
+                       hi: int) -> bool:
+        """Ticks ``lo:hi`` (same parameters and h) as one batch; True if the replay diverged among them."""
+        ctl = self.ctl
+        assert ctl is not None
+        key = (self.version, ctl.dt)
+        if self._arrays is None or self._arrays[0] != key:
+            self._arrays = (key, tickcheck.array_controller(ctl.params))
+        view = {f: c[lo:hi] for f, c in cols.items()}
+        bad = tickcheck.differing(self._arrays[1], ctl.dt, {f: c[lo - a:hi - a] for f, c in prev.items()}, view,
+                                  self.fields)
+        done = lo
+        for j in np.flatnonzero(bad).tolist():
+            # The array code disagrees: the scalar controller decides, from the previous record.
+            t = lo + j
+            if done < t:
+                self._as_logged(done, t)
+            self._resume(prev, t - a)
+            self._step(cols, t, t + 1)
+            done = t + 1
+            if self.diverged:
+                self._step(cols, done, len(cols["tick"]))
+                return True
+        if done < hi:
+            self._as_logged(done, hi)
+        return False
+
+    def replayed(self, logged: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The replayed signals, given the logged ones (all ticks fed): the very arrays where all equal."""
+        if len(self.stretches) == 1 and self.stretches[0][2] is None:
+            return {name: logged[name] for name in self.fields}
+        out = {name: np.empty(self.count) for name in self.fields}
+        for first, end, block in self.stretches:
+            for j, name in enumerate(self.fields):
+                out[name][first:end] = logged[name][first:end] if block is None else block[:, j]
+        return out
 
 
 def _result(rep: _Replayer, ticks: np.ndarray, t_sim: np.ndarray, logged: dict[str, np.ndarray],
@@ -314,21 +438,30 @@ def _result(rep: _Replayer, ticks: np.ndarray, t_sim: np.ndarray, logged: dict[s
     notes = list(rep.notes)
     if truncated:
         notes.append(f"the log has no footer (killed run?): replayed the {rep.count} ticks recovered")
-    return Replay(ticks, t_sim, rep.replayed(), logged, rep.rate, rep.changes, rep.over, notes)
+    logged = {f: logged[f] for f in rep.fields}
+    return Replay(ticks, t_sim, rep.replayed(logged), logged, rep.rate, rep.changes, rep.over, notes, rep.fields,
+                  rep.stepped)
 
 
-def replay(run: Run, overrides: Mapping[str, float] | None = None) -> Replay:
+def _fields_of(ticks: TopicData) -> tuple[str, ...]:
+    """The fields a replay of these ticks compares: the state fields too when they are logged."""
+    return COMPARED_FIELDS + (STATE_FIELDS if all(f in ticks for f in STATE_FIELDS) else ())
+
+
+def replay(run: Run, overrides: Mapping[str, float] | None = None, *, batch: bool = True) -> Replay:
     """Feed the logged inputs to a fresh controller; ``overrides`` replace parameters all along.
 
-    Raises :class:`ReplayError` when the log cannot be replayed.
+    ``batch=False`` steps the controller through every tick even where the log's state would let
+    it check the ticks as a batch (same verdict: :mod:`autopilot.tickcheck`). Raises
+    :class:`ReplayError` when the log cannot be replayed.
     """
     ticks = run.topic(TOPIC_TICK)
     if len(ticks) == 0:
         raise ReplayError(f"{run.path}: no {TOPIC_TICK} messages: nothing to replay")
     _check_fields(run.path, ticks)
-    rep = _Replayer(run, overrides)
+    rep = _Replayer(run, overrides, batch=batch)
     rep.feed(ticks)
-    logged = {name: np.asarray(ticks[name], dtype=np.float64) for name in COMPARED_FIELDS}
+    logged = {name: np.asarray(ticks[name], dtype=np.float64) for name in _fields_of(ticks)}
     return _result(rep, np.asarray(ticks["tick"]), np.asarray(ticks["t_sim"], dtype=np.float64), logged,
                    run.truncated)
 
@@ -338,33 +471,34 @@ def replay_file(path: Path, overrides_sets: Sequence[Mapping[str, float] | None]
     """Replay a log while it is decoded: one replay per entry of ``overrides_sets``, in one pass.
 
     The run's parameter history is read first (from the few chunks that hold ``/params``); then
-    the ticks arrive piece by piece from :func:`autopilot.log.reader.iter_batches` (decoded in worker
-    processes) and every replayer steps through each piece. Returns the run (without its ticks) and
-    the replays. Raises :class:`UsageError` for an unreadable file, :class:`ReplayError` as :func:`replay`.
+    the ticks arrive piece by piece from :func:`autopilot.log.reader.iter_batches` and every
+    replayer goes through each piece. Returns the run (without its ticks) and the replays. Raises
+    :class:`UsageError` for an unreadable file, :class:`ReplayError` as :func:`replay`.
     """
     index = _index(path)
     run = _load_indexed(path, index, (TOPIC_PARAMS, TOPIC_MISSION, TOPIC_LOG))
     reps = [_Replayer(run, over) for over in overrides_sets]
     ticks_parts: list[np.ndarray] = []
     t_parts: list[np.ndarray] = []
-    logged_parts: dict[str, list[np.ndarray]] = {name: [] for name in COMPARED_FIELDS}
-    checked = False
-    # Stepping the controller is the work here (about 11 µs a tick): the decoding goes to worker
-    # processes beside it, even for CDR ticks that one process would read fastest on its own.
-    workers = available_cores() if path.stat().st_size >= PARALLEL_MIN_BYTES else 1
+    logged_parts: dict[str, list[np.ndarray]] = {}
+    # Stepping the controller (what-ifs, logs without the state fields: about 6 µs a tick) is the
+    # work: the decoding then goes to worker processes beside it. A batch check is cheap beside the
+    # decoding, which is then best done as load_run does it.
+    stepping = any(overrides_sets) or not _logs_state(index)
+    workers = available_cores() if stepping and path.stat().st_size >= PARALLEL_MIN_BYTES else None
     for piece in iter_batches(path, (TOPIC_TICK,), index=index, progress=progress, workers=workers):
         ticks = piece.get(TOPIC_TICK)
         if ticks is None or not len(ticks):
             continue
-        if not checked:
+        if not logged_parts:
             _check_fields(path, ticks)
-            checked = True
+            logged_parts = {name: [] for name in _fields_of(ticks)}
         for rep in reps:
             rep.feed(ticks)
         ticks_parts.append(np.asarray(ticks["tick"]))
         t_parts.append(np.asarray(ticks["t_sim"], dtype=np.float64))
-        for name in COMPARED_FIELDS:
-            logged_parts[name].append(np.asarray(ticks[name], dtype=np.float64))
+        for name, parts in logged_parts.items():
+            parts.append(np.asarray(ticks[name], dtype=np.float64))
 
     def cat(parts: list[np.ndarray]) -> np.ndarray:
         return np.concatenate(parts) if parts else np.zeros(0)
@@ -372,6 +506,13 @@ def replay_file(path: Path, overrides_sets: Sequence[Mapping[str, float] | None]
     ticks_all, t_all = cat(ticks_parts), cat(t_parts)
     logged = {name: cat(parts) for name, parts in logged_parts.items()}
     return run, [_result(rep, ticks_all, t_all, logged, run.truncated) for rep in reps]
+
+
+def _logs_state(index: LogIndex) -> bool:
+    """Whether the file's tick schema declares the state fields (logs before them do not)."""
+    tick_schemas = [index.schemas.get(c.schema_id) for c in index.channels.values() if c.topic == TOPIC_TICK]
+    return bool(tick_schemas) and all(s is not None and all(f.encode() in s.data for f in STATE_FIELDS)
+                                      for s in tick_schemas)
 
 
 # --- command line ------------------------------------------------------------------------------
@@ -509,7 +650,7 @@ def _run(args: argparse.Namespace) -> int:
                if base.param_changes else "")
     if mismatch is None:
         print(f"{args.log}: {len(base)} ticks replayed at {base.loop_rate_hz:g} Hz: all "
-              f"{len(COMPARED_FIELDS)} outputs and internals equal the log bit for bit{changes}")
+              f"{len(base.fields)} {_WHAT[len(base.fields) > len(COMPARED_FIELDS)]} equal the log bit for bit{changes}")
     else:
         print(format_mismatch(args.log, mismatch))
     if not overrides:

@@ -21,7 +21,7 @@ import numpy as np
 
 from autopilot.core.controller import ControlInputs, DepthController
 from autopilot.core.trajectory import Trajectory
-from autopilot.log.payloads import log_record
+from autopilot.log.payloads import log_record, tick_record
 from autopilot.vocabulary.modes import Mode
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_TICK, TOPIC_TRUTH
 from sim import metrics as metrics_mod
@@ -174,15 +174,7 @@ def _log_tick(logger: Any, k: int, t: float, h: float, inp: ControlInputs, out: 
               t0_ns: int, events: list[tuple[float, str]], ev_i: int) -> int:
     ns = t0_ns + round(t * 1e9)
     plant = world.plant
-    logger.log(TOPIC_TICK, {
-        "tick": k, "t_sim": t, "dt": h, "depth_meas": inp.depth, "ref": inp.ref,
-        "ref_rate": inp.ref_rate, "roll": inp.roll, "pitch": inp.pitch, "active": inp.active,
-        "mode": _AUTO, "armed": True, "params_version": 1,
-        "z_obs": out.z_obs, "w_obs": out.w_obs, "z_hat": out.z_hat, "w_hat": out.w_hat,
-        "theta_hat": out.theta_hat, "sigma_hat": out.sigma_hat, "u_a": out.u_a, "u_m": out.u_m,
-        "u_pid": out.u_pid, "force_cmd": out.force_cmd, "force": out.force, "volts1": out.volts1,
-        "volts2": out.volts2, "saturated": int(out.saturated),
-    }, ns)
+    logger.log(TOPIC_TICK, tick_record(k, t, h, inp, out, mode=_AUTO, armed=True, params_version=1), ns)
     logger.log(TOPIC_TRUTH, {
         "t_sim": t, "z": plant.z, "w": plant.depth_rate, "thrust1": plant.f1, "thrust2": plant.f2,
         "disturbance_force": plant.f_ext, "buoyancy": -(plant.buoy + plant.buoyancy_delta),

@@ -55,6 +55,10 @@ class ControlOutputs:
     w_hat: Any
     z_obs: Any  # observer output
     w_obs: Any
+    # The rest of the state carried to the next tick (see DepthController.restore).
+    pid_integral: Any = 0.0  # ∫e, m·s
+    pid_d_filt: Any = 0.0  # filtered ė, m/s
+    xfer_bump: Any = 0.0  # bumpless-transfer term still to fade out, N
 
 
 class DepthController:
@@ -147,8 +151,37 @@ class DepthController:
         self.l1.applied(force - u_m)
         self._last_force = force_cmd
         return ControlOutputs(v1, v2, force_cmd, force, sat, u_a, u_m, u_pid, self.l1.theta,
-                              self.l1.sigma, self.l1.z_hat, self.l1.w_hat, z, w)
+                              self.l1.sigma, self.l1.z_hat, self.l1.w_hat, z, w,
+                              self.pid.integral, self.pid.d_filt, self._bump)
+
+    def restore(self, state: Any, dt: float | None = None) -> None:
+        """Resume just after a tick whose :class:`ControlOutputs` (or log record, by attribute) is ``state``.
+
+        Everything the next :meth:`step` reads is in a tick's outputs: the observer (z_obs, w_obs),
+        the predictor and estimates, u_a, what reached the plant (force − u_m), the PID's integral and
+        derivative filter, the transfer term and the last command. So a logged tick can be re-run
+        alone, or a batch of logged ticks at once on arrays (``ops=ARRAY``, one element per tick):
+        that is how replay checks an hour of log (autopilot/replay.py). ``dt`` is the step h of that
+        tick (the coefficients are rebuilt for it without a transfer). The estimators count as
+        started: give a state only from a tick at which the observer had a valid reading.
+        """
+        if dt is not None and dt != self._dt:
+            self._rebuild(dt)
+        s, l1 = state, self.l1
+        self.observer.z, self.observer.w, self.observer.started = s.z_obs, s.w_obs, True
+        l1.z_hat, l1.w_hat, l1.theta, l1.sigma, l1.u_a = s.z_hat, s.w_hat, s.theta_hat, s.sigma_hat, s.u_a
+        l1.v_prev = s.force - s.u_m
+        l1.eta_l = s.theta_hat * self.ops.maximum(abs(s.z_obs), abs(s.w_obs)) + s.sigma_hat  # as update left it
+        l1.initialized, l1._fresh = True, False
+        self.pid.integral, self.pid.d_filt = s.pid_integral, s.pid_d_filt
+        self._bump, self._last_force, self._retuned = s.xfer_bump, s.force_cmd, False
 
     @property
     def dt(self) -> float:
         return self._dt
+
+    @property
+    def started(self) -> bool:
+        """The estimators have started (a valid depth was seen): from here on :meth:`restore` can stand
+        for the state between two ticks."""
+        return bool(self.observer.started and self.l1.initialized and not self.l1._fresh)

@@ -55,5 +55,6 @@ class Pid:
             return
         push = ops.sign(-e)
         frozen = (saturation != 0) & (push == saturation)
-        step = ops.where(frozen, 0.0, e * self.dt)
-        self.integral = ops.clip(self.integral + step, -self._i_lim, self._i_lim)
+        # A frozen integral is kept as it is (not + 0.0, which turns −0.0 into +0.0): bit for bit the scalar path.
+        self.integral = ops.where(frozen, self.integral,
+                                  ops.clip(self.integral + e * self.dt, -self._i_lim, self._i_lim))

@@ -116,4 +116,5 @@ def tick_record(tick: int, t_sim: float, dt: float, inputs: Any, outputs: Any, *
         "theta_hat": o.theta_hat, "sigma_hat": o.sigma_hat, "u_a": o.u_a, "u_m": o.u_m, "u_pid": o.u_pid,
         "force_cmd": o.force_cmd, "force": o.force, "volts1": o.volts1, "volts2": o.volts2,
         "saturated": int(o.saturated),
+        "pid_integral": o.pid_integral, "pid_d_filt": o.pid_d_filt, "xfer_bump": o.xfer_bump,
     }

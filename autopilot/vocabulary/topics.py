@@ -80,7 +80,8 @@ class Field:
     """One field of a topic's payload: its JSON type, unit and meaning.
 
     ``group`` sorts the fields of ``/controller/tick`` into ``inputs`` (what replay feeds back to
-    the controller), ``internals`` and ``outputs`` (what replay compares). ``schema`` overrides the
+    the controller), ``internals`` and ``outputs`` (what replay compares) and ``state`` (the rest of
+    the controller's state, compared too when the log has it). ``schema`` overrides the
     generated JSON-schema fragment for structured fields.
     """
 
@@ -172,7 +173,7 @@ class Topic:
         return tuple(f.name for f in self.fields)
 
     def group(self, group: str) -> tuple[str, ...]:
-        """Names of the fields of one group (``inputs``, ``internals``, ``outputs``)."""
+        """Names of the fields of one group (``inputs``, ``internals``, ``outputs``, ``state``)."""
         return tuple(f.name for f in self.fields if f.group == group)
 
 
@@ -243,7 +244,7 @@ def _mavlink_fields() -> tuple[Field, ...]:
     )
 
 
-_I, _N, _O = "inputs", "internals", "outputs"
+_I, _N, _O, _S = "inputs", "internals", "outputs", "state"
 
 _TOPICS: tuple[Topic, ...] = (
     Topic(
@@ -284,6 +285,13 @@ _TOPICS: tuple[Topic, ...] = (
             Field("volts2", "number", "V", "Thruster 2 voltage command", _O),
             Field("saturated", "integer", doc="Saturation: -1 / 0 / +1, direction in which the thrusters "
                   "saturate", group=_O),
+            # With these the tick holds the controller's whole state (DepthController.restore): any tick
+            # can be re-run alone, and replay checks a log as one batch. Logs before them lack them.
+            Field("pid_integral", "number", "m·s", "PID integral ∫e dt after this tick (anti-windup clamped)", _S,
+                  nullable=True),
+            Field("pid_d_filt", "number", "m/s", "PID derivative filter state (filtered ė)", _S, nullable=True),
+            Field("xfer_bump", "number", "N", "Bumpless-transfer term still to fade out after a parameter or "
+                  "controller-type change", _S, nullable=True),
         ),
         message_encoding=CDR_MESSAGE_ENCODING,
     ),

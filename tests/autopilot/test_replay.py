@@ -8,6 +8,7 @@ the stored LOOP_RATE_HZ.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -15,11 +16,14 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from autopilot.log import RunLogger, load_run
+from autopilot.log.reader import Run, TopicData
 from autopilot.mavlink.intake import FrameIntake
 from autopilot.mavlink.wire import Encoder, mav
-from autopilot.replay import main, replay
+from autopilot.replay import COMPARED_FIELDS, STATE_FIELDS, main, replay, same_bits
 from autopilot.vehicle.arming import MarginCheck
 from autopilot.vehicle.sitl_adapter import SitlAdapter
 from autopilot.vehicle.vehicle import Vehicle
@@ -270,3 +274,80 @@ def test_a_log_cut_short_replays_the_ticks_it_kept(sim_log: Path, tmp_path: Path
     assert main([str(cut)]) == 0
     out = capsys.readouterr().out
     assert "no footer" in out and f"{n} ticks replayed" in out
+
+
+# --- the batch check (autopilot.tickcheck) against stepping through every tick ------------------------
+
+@pytest.fixture(scope="module")
+def short_run(short_log: Path) -> Run:
+    return load_run(short_log)
+
+
+def _with_ticks(run: Run, columns: dict[str, np.ndarray]) -> Run:
+    ticks = run.topic(TOPIC_TICK)
+    data = TopicData(ticks.name, ticks.schema_name, ticks.schema, ticks.log_time_ns, columns=columns)
+    return dataclasses.replace(run, topics={**run.topics, TOPIC_TICK: data})
+
+
+def _same_replay(a: Any, b: Any) -> None:
+    ma, mb = a.first_mismatch(), b.first_mismatch()
+    assert (ma is None) == (mb is None)
+    if ma is not None:
+        assert (ma.index, ma.signal, ma.others) == (mb.index, mb.signal, mb.others)
+        assert same_bits(ma.logged, mb.logged) and same_bits(ma.replayed, mb.replayed)
+    assert a.fields == b.fields and a.param_changes == b.param_changes and a.notes == b.notes
+    for f in a.fields:
+        assert same_bits(a.replayed[f], b.replayed[f]).all(), f
+
+
+TAMPERED = ("depth_meas", "ref", "roll", "active", *COMPARED_FIELDS, *STATE_FIELDS)
+
+
+@settings(max_examples=30, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(field=st.sampled_from(TAMPERED), at=st.integers(0, 1499),
+       how=st.sampled_from(["ulp", "nan", "negate", "zero"]))
+def test_checking_from_the_logged_state_gives_the_verdict_of_stepping_through_every_tick(
+        short_run: Run, field: str, at: int, how: str) -> None:
+    run = short_run
+    columns = {f: np.array(run.topic(TOPIC_TICK)[f]) for f in run.topic(TOPIC_TICK).fields}
+    col = columns[field]
+    if col.dtype.kind == "b":
+        col[at] = not col[at]
+    elif field == "saturated":
+        col[at] = {"ulp": 1, "nan": -1, "negate": -col[at], "zero": 0}[how]
+    else:
+        x = float(col[at])
+        col[at] = {"ulp": math.nextafter(x, math.inf), "nan": math.nan, "negate": -x, "zero": 0.0}[how]
+    tampered = _with_ticks(run, columns)
+    batch, stepped = replay(tampered), replay(tampered, batch=False)
+    _same_replay(batch, stepped)
+    m = batch.first_mismatch()
+    # Stepped: the first tick, then from the mismatch on (the replay has left the logged states).
+    assert stepped.stepped == 1500 and batch.stepped <= 1 + (1500 - m.index if m else 0)
+
+
+def test_logs_are_checked_as_a_batch_and_agree_with_stepping(sim_log: Path, vehicle_log: Path) -> None:
+    for path, stepped_at in ((sim_log, 1), (vehicle_log, 3)):  # the first tick, and each parameter change
+        run = load_run(path)
+        batch, stepped = replay(run), replay(run, batch=False)
+        assert batch.first_mismatch() is None and batch.fields == COMPARED_FIELDS + STATE_FIELDS
+        assert batch.stepped == stepped_at and stepped.stepped == len(stepped)
+        _same_replay(batch, stepped)
+
+
+def test_a_log_without_the_state_fields_is_replayed_by_stepping(short_log: Path, tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """Logs written before the state fields were logged still replay, through every tick."""
+    tick = TOPICS[TOPIC_TICK]
+    older = {**TOPICS, TOPIC_TICK: dataclasses.replace(tick, fields=tuple(f for f in tick.fields
+                                                                          if f.group != "state"))}
+    path = rewrite(short_log, tmp_path / "older.mcap",
+                   lambda topic, i, p: {k: v for k, v in p.items() if k not in STATE_FIELDS}, topics=older)
+    run = load_run(path)
+    assert not set(STATE_FIELDS) & set(run.topic(TOPIC_TICK).fields)
+    result = replay(run)
+    assert result.first_mismatch() is None and result.stepped == len(result) == 1500
+    assert result.fields == COMPARED_FIELDS
+    assert main([str(path)]) == 0
+    assert f"all {len(COMPARED_FIELDS)} outputs and internals equal the log bit for bit" in capsys.readouterr().out

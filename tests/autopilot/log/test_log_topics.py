@@ -107,7 +107,8 @@ def test_mav_severity_maps_to_foxglove_levels() -> None:
 def test_tick_record_fills_exactly_the_declared_tick_fields() -> None:
     inputs = SimpleNamespace(depth=0.5, ref=0.6, ref_rate=0.02, roll=0.0, pitch=0.0, active=True)
     outputs = SimpleNamespace(**{n: 0.0 for n in TOPICS[TOPIC_TICK].group("internals")},
-                              **{n: 0.0 for n in TOPICS[TOPIC_TICK].group("outputs")})
+                              **{n: 0.0 for n in TOPICS[TOPIC_TICK].group("outputs")},
+                              **{n: 0.0 for n in TOPICS[TOPIC_TICK].group("state")})
     rec = tick_record(3, 0.03, 0.01, inputs, outputs, mode=3, armed=True, params_version=1)
     assert tuple(rec) == TOPICS[TOPIC_TICK].field_names
     jsonschema.validate(rec, TOPICS[TOPIC_TICK].schema)
