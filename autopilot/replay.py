@@ -9,11 +9,17 @@ parameter set and stepped once per logged ``/controller/tick`` with that tick's 
 (``depth_meas``, ``ref``, ``ref_rate``, ``roll``, ``pitch``, ``active``, ``dt``); when a tick's
 ``params_version`` differs from the previous tick's, the logged ``/params`` set of that version is
 given to ``set_params`` first — exactly what the vehicle and the simulator do. Every internal and
-output of the tick (``z_obs`` … ``saturated``) is then compared with the logged value, bit for bit
-(the recorder writes floats in their shortest round-trip form; NaN is logged as null, so two NaNs
-are equal). Arming and disarming need nothing more: they reach the controller as ``active``.
-Neither the vehicle nor the simulator ever calls ``DepthController.reset()``; a producer that does
-must log it at its tick, or replay reports the tick after it as a mismatch.
+output of the tick (``z_obs`` … ``saturated``, then the state values ``pid_integral`` …
+``xfer_bump`` when the log has them) is then compared with the logged value, bit for bit (CDR
+holds the doubles' bytes; NaN compares equal to NaN). Arming and disarming need nothing more: they
+reach the controller as ``active``. Neither the vehicle nor the simulator ever calls
+``DepthController.reset()``; a producer that does must log it at its tick, or replay reports the
+tick after it as a mismatch.
+
+That is the verdict; how it is reached on a log with the state values is faster than stepping
+360 000 times an hour: each tick is re-run from its predecessor's logged state, all ticks of a piece
+at once (:mod:`autopilot.tickcheck`, which says why the verdict and the replayed signals are those
+of stepping). ``replay(run, batch=False)`` steps through every tick.
 
 The loop rate: the controller's step h is ``1 / LOOP_RATE_HZ`` at construction. The vehicle builds
 it with ``LOOP_RATE_HZ`` = its running rate (``--rate``, also in the metadata as ``rate_hz``), while
