@@ -89,7 +89,7 @@ class McapFile:
     footer. Sequence numbers are assigned per channel, counting from 1. A failed write raises OSError.
     """
 
-    def __init__(self, stream: IO[bytes], *, chunk_size: int = 256 * 1024, compression: str = "zstd") -> None:
+    def __init__(self, stream: IO[bytes], *, chunk_size: int = 1024 * 1024, compression: str = "zstd") -> None:
         self._out = stream
         self._chunk_size = int(chunk_size)
         self.compression, self._compress = _compressor(compression)

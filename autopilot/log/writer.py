@@ -56,8 +56,11 @@ _log = logging.getLogger(__name__)
 
 #: Where runs are written unless told otherwise: ``./logs`` relative to the working directory.
 DEFAULT_LOG_DIR = Path("logs")
-#: A chunk is closed when its uncompressed size passes this (or at the flush interval).
-DEFAULT_CHUNK_SIZE = 256 * 1024
+#: A chunk is closed when its uncompressed size passes this (or at the flush interval), 1 MiB as
+#: the mcap library's writer: a quarter the chunks of 256 kB, so the reader's per-chunk work costs
+#: about 30 % less on an hour's SITL log (docs/logs.md); a real-time session's chunks are cut by
+#: the flush interval long before.
+DEFAULT_CHUNK_SIZE = 1024 * 1024
 #: Longest time a written message stays in the open chunk (in memory) before it reaches the file.
 DEFAULT_FLUSH_INTERVAL = 0.25
 #: Messages the queue may hold before ``log`` starts dropping (about a minute of a 100 Hz run).
