@@ -289,7 +289,8 @@ class _Replayer:
             self.ctl = self._start(int(ticks["params_version"][0]), float(ticks["dt"][0]))
         cols = {f: ticks[f] for f in (*INPUT_FIELDS, *self.fields)}
         # Numbers of the schema's types only; anything else is stepped, which names the bad record.
-        batch = self.batch and not self.diverged and all(c.dtype.kind in "fiub" for c in cols.values())
+        numeric = all(c.dtype.kind in "fiub" for c in cols.values())
+        batch = self.batch and not self.diverged and numeric and (bool(self._last) or not self.ctl.started)
         try:
             if batch:
                 self._check(cols, n)
@@ -297,7 +298,9 @@ class _Replayer:
                 self._step(cols, 0, n)
         finally:
             self.count += n
-        self._last = {f: cols[f][-1].item() for f in (*RESTORED_FIELDS, "dt", "params_version")} if batch else {}
+        # The predecessor of the next piece's first tick (stepped or checked, it is the replayed state
+        # unless the replay diverged, and then the next pieces are stepped).
+        self._last = {f: cols[f][-1].item() for f in (*RESTORED_FIELDS, "dt", "params_version")} if numeric else {}
 
     def _step(self, cols: Mapping[str, np.ndarray], lo: int, hi: int) -> None:
         """Step the controller through ticks ``lo:hi`` of the piece, from its present state."""
@@ -333,7 +336,7 @@ class _Replayer:
                 inp.pitch = pitch
                 inp.active = active
                 keep(outputs_of(step(inp, dt)))
-        except (KeyError, TypeError, ValueError) as exc:  # a malformed record, not a controller result
+        except (KeyError, TypeError, ValueError, ArithmeticError) as exc:  # a malformed record (dt = 0 …)
             raise ReplayError(f"{self.path}: {TOPIC_TICK} message #{self.count + lo + i} cannot be replayed: "
                               f"{type(exc).__name__}: {exc}") from None
         finally:
@@ -408,8 +411,12 @@ class _Replayer:
         if self._arrays is None or self._arrays[0] != key:
             self._arrays = (key, tickcheck.array_controller(ctl.params))
         view = {f: c[lo:hi] for f, c in cols.items()}
-        bad = tickcheck.differing(self._arrays[1], ctl.dt, {f: c[lo - a:hi - a] for f, c in prev.items()}, view,
-                                  self.fields)
+        try:
+            with np.errstate(all="ignore"):  # inf and NaN from a log are the scalar code's to judge
+                bad = tickcheck.differing(self._arrays[1], ctl.dt, {f: c[lo - a:hi - a] for f, c in prev.items()},
+                                          view, self.fields)
+        except (TypeError, ValueError, ArithmeticError):
+            bad = np.ones(hi - lo, dtype=bool)  # stepped one by one, which names the bad record
         done = lo
         for j in np.flatnonzero(bad).tolist():
             # The array code disagrees: the scalar controller decides, from the previous record.

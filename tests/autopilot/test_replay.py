@@ -23,7 +23,7 @@ from autopilot.log import RunLogger, load_run
 from autopilot.log.reader import Run, TopicData
 from autopilot.mavlink.intake import FrameIntake
 from autopilot.mavlink.wire import Encoder, mav
-from autopilot.replay import COMPARED_FIELDS, STATE_FIELDS, main, replay, same_bits
+from autopilot.replay import COMPARED_FIELDS, STATE_FIELDS, ReplayError, main, replay, same_bits
 from autopilot.vehicle.arming import MarginCheck
 from autopilot.vehicle.sitl_adapter import SitlAdapter
 from autopilot.vehicle.vehicle import Vehicle
@@ -351,3 +351,40 @@ def test_a_log_without_the_state_fields_is_replayed_by_stepping(short_log: Path,
     assert result.fields == COMPARED_FIELDS
     assert main([str(path)]) == 0
     assert f"all {len(COMPARED_FIELDS)} outputs and internals equal the log bit for bit" in capsys.readouterr().out
+
+
+hostile_value = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                          st.sampled_from([0.0, -0.0, 1e308, -1e308, 5e-324, 1e-300]))
+NUMERIC_INPUTS = ("dt", "depth_meas", "ref", "ref_rate", "roll", "pitch")
+
+
+@settings(max_examples=25, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(edits=st.lists(st.tuples(st.sampled_from((*NUMERIC_INPUTS, "active", "params_version", *COMPARED_FIELDS,
+                                                 *STATE_FIELDS)),
+                                st.integers(0, 1499), hostile_value), min_size=1, max_size=4))
+def test_hostile_values_in_any_tick_field_give_the_same_verdict_checked_or_stepped(
+        short_run: Run, edits: list[tuple[str, int, float]]) -> None:
+    """A log from outside may hold anything: the answer is a replay or one ReplayError, the same either way."""
+    columns = {f: np.array(short_run.topic(TOPIC_TICK)[f]) for f in short_run.topic(TOPIC_TICK).fields}
+    for field, at, value in edits:
+        col = columns[field]
+        if col.dtype.kind == "b":
+            col[at] = not col[at]
+        elif col.dtype.kind == "i":
+            col[at] = int(value) % 7 - 3 if math.isfinite(value) else 2
+        else:
+            col[at] = value
+    tampered = _with_ticks(short_run, columns)
+    outcomes = []
+    for batch in (True, False):
+        try:
+            outcomes.append(replay(tampered, batch=batch))
+        except ReplayError as exc:
+            outcomes.append(exc)
+    checked, stepped = outcomes
+    if isinstance(stepped, ReplayError):
+        assert isinstance(checked, ReplayError) and str(checked) == str(stepped)
+    else:
+        assert not isinstance(checked, ReplayError), checked
+        _same_replay(checked, stepped)
