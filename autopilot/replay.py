@@ -34,9 +34,12 @@ exactly), 1 mismatch, 2 bad input (unreadable file, no ticks, missing ticks or p
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import importlib
 import math
 import operator
 import sys
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -78,6 +81,8 @@ STATE_FIELDS = TOPICS[TOPIC_TICK].group("state")
 #: Output signals a what-if (``--set``) reports on: the commanded thrust first.
 THRUST_FIELDS = ("force_cmd", "force", "volts1", "volts2")
 _UNITS = {"force_cmd": "N", "force": "N", "volts1": "V", "volts2": "V"}
+#: Ticks checked as one batch (autopilot.tickcheck): arrays of 64 kB, which stay in the cache.
+CHECK_BLOCK = 8192
 _WHAT = {False: "outputs and internals", True: "outputs, internals and state values"}
 #: Parameters whose change open-loop replay cannot represent: the log's ticks fix the loop rate.
 FIXED_BY_LOG = ("LOOP_RATE_HZ",)
@@ -142,6 +147,8 @@ class Replay:
         bad = np.zeros(n, dtype=bool)
         per_field = {}
         for name in self.fields:
+            if self.logged[name] is self.replayed[name]:  # (a batch check that found every tick)
+                continue
             differs = ~same_bits(self.logged[name], self.replayed[name])
             per_field[name] = differs
             bad |= differs
@@ -300,7 +307,8 @@ class _Replayer:
             self.count += n
         # The predecessor of the next piece's first tick (stepped or checked, it is the replayed state
         # unless the replay diverged, and then the next pieces are stepped).
-        self._last = {f: cols[f][-1].item() for f in (*RESTORED_FIELDS, "dt", "params_version")} if numeric else {}
+        keep = self.batch and numeric
+        self._last = {f: cols[f][-1].item() for f in (*RESTORED_FIELDS, "dt", "params_version")} if keep else {}
 
     def _step(self, cols: Mapping[str, np.ndarray], lo: int, hi: int) -> None:
         """Step the controller through ticks ``lo:hi`` of the piece, from its present state."""
@@ -410,13 +418,17 @@ class _Replayer:
         key = (self.version, ctl.dt)
         if self._arrays is None or self._arrays[0] != key:
             self._arrays = (key, tickcheck.array_controller(ctl.params))
-        view = {f: c[lo:hi] for f, c in cols.items()}
-        try:
-            with np.errstate(all="ignore"):  # inf and NaN from a log are the scalar code's to judge
-                bad = tickcheck.differing(self._arrays[1], ctl.dt, {f: c[lo - a:hi - a] for f, c in prev.items()},
-                                          view, self.fields)
-        except (TypeError, ValueError, ArithmeticError):
-            bad = np.ones(hi - lo, dtype=bool)  # stepped one by one, which names the bad record
+        bad = np.zeros(hi - lo, dtype=bool)
+        # In blocks whose arrays stay in the cache: the hour at once took 2.6 times as long.
+        for b in range(lo, hi, CHECK_BLOCK):
+            e = min(hi, b + CHECK_BLOCK)
+            try:
+                with np.errstate(all="ignore"):  # inf and NaN from a log are the scalar code's to judge
+                    bad[b - lo:e - lo] = tickcheck.differing(
+                        self._arrays[1], ctl.dt, {f: c[b - a:e - a] for f, c in prev.items()},
+                        {f: c[b:e] for f, c in cols.items()}, self.fields)
+            except (TypeError, ValueError, ArithmeticError):
+                bad[b - lo:e - lo] = True  # stepped one by one, which names the bad record
         done = lo
         for j in np.flatnonzero(bad).tolist():
             # The array code disagrees: the scalar controller decides, from the previous record.
@@ -435,7 +447,7 @@ class _Replayer:
 
     def replayed(self, logged: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """The replayed signals, given the logged ones (all ticks fed): the very arrays where all equal."""
-        if len(self.stretches) == 1 and self.stretches[0][2] is None:
+        if self.batch and not self.diverged:  # every tick, stepped or checked, is its logged value
             return {name: logged[name] for name in self.fields}
         out = {name: np.empty(self.count) for name in self.fields}
         for first, end, block in self.stretches:
@@ -489,16 +501,21 @@ def replay_file(path: Path, overrides_sets: Sequence[Mapping[str, float] | None]
     :class:`UsageError` for an unreadable file, :class:`ReplayError` as :func:`replay`.
     """
     index = _index(path)
+    if not any(overrides_sets) and _logs_state(index):
+        # Checked from the logged state, the ticks cost little beside their decoding: read them
+        # whole, as load_run does (their columns are then views of one array, not copies per piece).
+        run = _load_indexed(path, index, (TOPIC_PARAMS, TOPIC_MISSION, TOPIC_LOG, TOPIC_TICK), progress)
+        result = replay(run)
+        return dataclasses.replace(run, topics={k: v for k, v in run.topics.items() if k != TOPIC_TICK}), \
+            [result for _ in overrides_sets]
     run = _load_indexed(path, index, (TOPIC_PARAMS, TOPIC_MISSION, TOPIC_LOG))
     reps = [_Replayer(run, over) for over in overrides_sets]
     ticks_parts: list[np.ndarray] = []
     t_parts: list[np.ndarray] = []
     logged_parts: dict[str, list[np.ndarray]] = {}
     # Stepping the controller (what-ifs, logs without the state fields: about 6 µs a tick) is the
-    # work: the decoding then goes to worker processes beside it. A batch check is cheap beside the
-    # decoding, which is then best done as load_run does it.
-    stepping = any(overrides_sets) or not _logs_state(index)
-    workers = available_cores() if stepping and path.stat().st_size >= PARALLEL_MIN_BYTES else None
+    # work here: the decoding goes to worker processes beside it, piece by piece.
+    workers = available_cores() if path.stat().st_size >= PARALLEL_MIN_BYTES else 1
     for piece in iter_batches(path, (TOPIC_TICK,), index=index, progress=progress, workers=workers):
         ticks = piece.get(TOPIC_TICK)
         if ticks is None or not len(ticks):
@@ -633,6 +650,10 @@ def format_differences(result: Replay) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    # scipy (the controller's design, 0.3–0.4 s to import) loads beside the reading of the log,
+    # which spends much of its time in zstd without the GIL; the first controller waits for it.
+    threading.Thread(target=importlib.import_module, args=("scipy.linalg",), name="import scipy",
+                     daemon=True).start()
     try:
         args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
         if args.closed_loop:

@@ -7,7 +7,8 @@ scenario, and the same scenario stretched to 3600 s; kept in DIR for the next ru
 each pair measured in the same run (the machine is shared, so the ratios are what count):
 
 1. decompressing every chunk (zstd, one thread and two) vs ``load_run`` of the whole log
-   (worker processes, the default; threads; one process): seconds and ratio; then the same for a
+   (the default, one process for CDR; two threads; one process; two worker processes): seconds and
+   ratio; then the same for a
    copy of the log written as older versions did (every topic JSON), to show what CDR gained;
 2. peak memory of ``load_run`` (resident set above the process's size before the call, and of the
    worker processes) vs the bytes of the decoded arrays;
@@ -280,14 +281,16 @@ def section_read(long_log: Path, index: Any, repeat: int) -> None:
         "lp": lambda: timed_load(long_log),
         "lt": lambda: timed_load(long_log, workers=2, executor="threads"),
         "l1": lambda: timed_load(long_log, workers=1),
+        "lw": lambda: timed_load(long_log, workers=2, executor="processes"),
     }, repeat)
-    dec1, dec2, lp, lt, l1 = (rounds[k] for k in ("dec1", "dec2", "lp", "lt", "l1"))
+    dec1, dec2, lp, lt, l1, lw = (rounds[k] for k in ("dec1", "dec2", "lp", "lt", "l1", "lw"))
     dec = min(dec1, dec2)
     print(f"   decompress all chunks (zstd + CRC): 1 thread {dec1:.2f} s, 2 threads {dec2:.2f} s")
-    print(f"   load_run, worker processes (default): {lp:.2f} s = {lp / dec:.1f}x the best decompress "
+    print(f"   load_run, default (1 process for CDR): {lp:.2f} s = {lp / dec:.1f}x the best decompress "
           f"({lp / dec1:.1f}x the 1-thread one)")
-    print(f"   load_run, 2 threads:                  {lt:.2f} s = {lt / dec:.1f}x ({lt / dec1:.1f}x)")
-    print(f"   load_run, 1 process:                  {l1:.2f} s = {l1 / dec:.1f}x ({l1 / dec1:.1f}x)")
+    print(f"   load_run, 2 threads:                   {lt:.2f} s = {lt / dec:.1f}x ({lt / dec1:.1f}x)")
+    print(f"   load_run, 1 process:                   {l1:.2f} s = {l1 / dec:.1f}x ({l1 / dec1:.1f}x)")
+    print(f"   load_run, 2 worker processes:          {lw:.2f} s = {lw / dec:.1f}x ({lw / dec1:.1f}x)")
     legacy = json_copy(long_log)
     rounds = rounds_of({"dec": lambda: decompress_all(legacy, 1), "lp": lambda: timed_load(legacy),
                         "cdr": lambda: timed_load(long_log)}, repeat)

@@ -29,7 +29,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
 from autopilot.core.ops import SCALAR, Ops
 
@@ -63,6 +62,8 @@ class L1Design:
         k2 = 2.0 * zeta * wn * m - d
         a_m = np.array([[0.0, 1.0], [-wn * wn, -2.0 * zeta * wn]])
         b = np.array([0.0, 1.0 / m])
+        import scipy.linalg  # (here, not at the top: a third of a replay command's start-up, see replay.main)
+
         # A_mᵀ P + P A_m = −Q: scipy solves A X + X Aᴴ = Q, so pass A_mᵀ and −Q.
         p_matrix = scipy.linalg.solve_continuous_lyapunov(a_m.T, -params["L1_Q"] * np.eye(2))
         c = np.array([1.0, 0.0])
@@ -103,6 +104,8 @@ class L1Design:
         big = np.zeros((n + 1, n + 1))
         big[:n, :n] = a * dt
         big[:n, n] = self.b * dt
+        import scipy.linalg
+
         e = scipy.linalg.expm(big)
         phi, bd = e[:n, :n], e[:n, n]
         ad = phi - np.outer(bd, self.k_m)
