@@ -112,6 +112,8 @@ def _live(argv: Sequence[str]) -> int:
             if exit_code not in (0, None, -2, 130) and vehicle.output_tail():
                 print(f"rov-autopilot --sitl exited with {exit_code}; its last output "
                       f"({vehicle.log_path}):\n{vehicle.output_tail()}", file=sys.stderr)
+            else:
+                vehicle.discard_output()  # kept only when it says why the vehicle failed
     return code
 
 

@@ -62,6 +62,7 @@ class SitlVehicle:
         self.extra_args = list(extra_args)
         self.cwd = cwd
         self.log_path = log_path or Path(tempfile.gettempdir()) / f"rovgcs-sitl-{os.getpid()}-{self.port}.log"
+        self._own_log = log_path is None
         self.process: subprocess.Popen[bytes] | None = None
 
     @property
@@ -93,6 +94,12 @@ class SitlVehicle:
         except OSError:
             return ""
         return "\n".join(text.splitlines()[-lines:])
+
+    def discard_output(self) -> None:
+        """Remove the child's output file if this object chose it (a clean run leaves nothing in /tmp)."""
+        if self._own_log:
+            with contextlib.suppress(OSError):
+                self.log_path.unlink()
 
     def stop(self, grace: float = 5.0) -> int | None:
         """End the child (SIGINT, then SIGTERM, then SIGKILL); its exit code."""

@@ -30,7 +30,9 @@ class Terminal:
     def __init__(self, args: list[str], cwd: Path) -> None:
         self.master, slave = pty.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 140, 0, 0))
-        env = dict(os.environ, TERM="xterm-256color")
+        self.tmp = cwd / "tmp"  # the GCS's temporary directory, to see what it leaves there
+        self.tmp.mkdir(exist_ok=True)
+        env = dict(os.environ, TERM="xterm-256color", TMPDIR=str(self.tmp))
         self.process = subprocess.Popen([sys.executable, "-m", "rovgcs.cli", *args], stdin=slave, stdout=slave,
                                         stderr=slave, cwd=cwd, env=env, start_new_session=True)
         os.close(slave)
@@ -113,6 +115,7 @@ def test_sitl_shows_a_live_vehicle_and_quits_with_its_child(tmp_path: Path) -> N
         assert term.wait(15.0) == 0
         assert all(gone(pid, 5.0) for pid in processes), "the simulated vehicle outlived the GCS"
         assert list(tmp_path.glob("*.mcap")), "the vehicle wrote its log"
+        assert not list(term.tmp.iterdir()), "a clean run left the vehicle's output behind"
     finally:
         term.close()
 
@@ -146,6 +149,9 @@ def test_a_vehicle_that_cannot_start_is_reported_on_screen(tmp_path: Path) -> No
         assert term.read_until(b"vehicle exited", 30.0), "the dead child was not announced"
         os.write(term.master, b"\x11")
         assert term.wait(15.0) == 0
+        kept = list(term.tmp.glob("rovgcs-sitl-*.log"))  # what says why it failed is kept, and named
+        assert len(kept) == 1 and "5000" in kept[0].read_text()
+        assert term.read_until(kept[0].name.encode(), 5.0)
     finally:
         term.close()
 
