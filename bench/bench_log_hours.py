@@ -3,7 +3,7 @@
     python bench/bench_log_hours.py [--hours 4] [--quick] [--realtime 90] [--rounds 3] [--dir DIR] [--keep]
 
 A vehicle session (``rov-autopilot`` at 100 Hz, one ground station) is written through the real
-threaded :class:`~autopilot.log.writer.RunLogger` with the vehicle's settings (chunk size 256 kB,
+threaded :class:`~autopilot.log.writer.RunLogger` with the vehicle's settings (chunk size 1 MiB,
 flush interval 0.25 s, zstd), the message mix of a real session:
 
 * ``/controller/tick`` at 100 Hz (``tick_record`` of ``ControlInputs``/``ControlOutputs``; the
@@ -394,7 +394,7 @@ def main() -> int:
 def run(args: Any, long_log: Path, minute_log: Path, rt_log: Path) -> None:
     seconds = args.hours * 3600.0
     print(f"1. a {args.hours:g} h vehicle session written through the threaded RunLogger (vehicle defaults: "
-          "256 kB chunks, 0.25 s flush, zstd). Log times advance as in real time; the messages are produced as "
+          "1 MiB chunks, 0.25 s flush, zstd). Log times advance as in real time; the messages are produced as "
           "fast as the writer takes them (not in real time). Chunks are cut as in real time by "
           "RunLogger.flush() after every 0.25 s of log time (writer POLL_INTERVAL set to 1 ms in that process "
           "so that flush() need not wait 20 ms for the writer thread's poll).", flush=True)
@@ -420,6 +420,13 @@ def run(args: Any, long_log: Path, minute_log: Path, rt_log: Path) -> None:
     minute = own("accelerated", minute_log, 60.0)
     report_accelerated("one minute, written the same way", minute)
 
+    if args.realtime > 0:
+        section_realtime(args, rt_log, s, g_rss, g_ci)
+    section_opening(args, long_log, minute_log)
+
+
+def section_realtime(args: argparse.Namespace, rt_log: Path, s: list[dict[str, Any]], g_rss: float,
+                     g_ci: float) -> None:
     print(f"\n2. a real-time session of {args.realtime:g} s (paced by the clock, log times from the logger, "
           "the writer's own 0.25 s flush timer), fresh process", flush=True)
     rt = own("realtime", rt_log, args.realtime)
@@ -439,6 +446,9 @@ def run(args: Any, long_log: Path, minute_log: Path, rt_log: Path) -> None:
           f"is within the allocator's noise): VmRSS {mb(g_rss_rt)}/h, of which Chunk Index {mb(g_ci_rt)}/h "
           f"(accelerated, over {args.hours:g} h: {mb(g_rss)}/h, {mb(g_ci)}/h)")
 
+
+
+def section_opening(args: argparse.Namespace, long_log: Path, minute_log: Path) -> None:
     print(f"\n3. opening, fresh processes, {args.rounds} interleaved rounds (best of each printed)", flush=True)
     opens: dict[str, list[dict[str, Any]]] = {"long": [], "minute": []}
     reads: dict[str, list[dict[str, Any]]] = {"long": [], "minute": []}
