@@ -47,6 +47,9 @@ _BYTE_OFFSETS = np.arange(8)
 _HEAD = struct.Struct("<BQH")  # opcode, record length, channel id
 #: Up to this many messages of a channel in a chunk, their headers are read in Python, not numpy.
 _SMALL = 48
+#: Chunks up to this size (uncompressed) are decoded in groups of about GROUP_BYTES (_decode_group).
+GROUP_CHUNKS_BELOW = 128 * 1024
+GROUP_BYTES = 1024 * 1024
 
 
 class ChunkError(ValueError):
@@ -169,16 +172,19 @@ def _walk(data: bytes, wanted: set[int] | None, result: BatchResult
     return {cid: (np.array(t, dtype=np.int64), np.array(o, dtype=np.int64)) for cid, (t, o) in found.items()}
 
 
-def _payload_bounds(arr: np.ndarray, offs: np.ndarray, cid: int, chunk_at: int) -> tuple[np.ndarray, np.ndarray]:
-    """Start and end of each message's data, read from the record headers with numpy (validated)."""
+def _payload_bounds(arr: np.ndarray, offs: np.ndarray, cid: int, chunk_at: int,
+                    limits: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end of each message's data, read from the record headers with numpy (validated).
+
+    ``limits``: where each message's chunk ends in ``arr`` (chunks decoded together), else its end."""
     if offs.size == 0:
         return offs, offs
-    if offs.size <= _SMALL:
+    if offs.size <= _SMALL and limits is None:
         return _payload_bounds_small(arr, offs, cid, chunk_at)
     if int(offs.max()) + _MESSAGE_DATA > arr.size or int(offs.min()) < 0:
         raise ChunkError(f"chunk at byte {chunk_at}: message index points outside the chunk")
     stride = np.diff(offs)
-    if int(stride.min()) == int(stride.max()) > 0:
+    if stride.size and int(stride.min()) == int(stride.max()) > 0:
         # At a constant stride (a channel between the same others, as in our files): the header
         # fields are strided views of the chunk, no gather.
         step, first, n = int(stride[0]), int(offs[0]), offs.size
@@ -196,7 +202,8 @@ def _payload_bounds(arr: np.ndarray, offs: np.ndarray, cid: int, chunk_at: int) 
     if not (chans == cid).all():
         raise ChunkError(f"chunk at byte {chunk_at}: message index of channel {cid} points at another channel")
     ends = offs + 9 + lengths
-    if int(ends.max()) > arr.size or int(lengths.min()) < _MESSAGE_DATA - 9:
+    if int(ends.max()) > arr.size or int(lengths.min()) < _MESSAGE_DATA - 9 or \
+            (limits is not None and bool((ends > limits).any())):
         raise ChunkError(f"chunk at byte {chunk_at}: a message overruns the chunk")
     return offs + _MESSAGE_DATA, ends
 
@@ -263,20 +270,78 @@ def decode_chunk(fd: int, info: ChunkInfo, specs: dict[int, tuple[str, ...] | No
                  end: int | None, result: BatchResult, cdr_defs: Mapping[int, str] | None = None) -> None:
     """Decode the wanted channels (``specs``: channel id → numeric field order, or None) of one chunk;
     ``cdr_defs``: the channels that are CDR, with their ``.msg`` definitions."""
-    cdr_defs = cdr_defs or {}
     data = read_chunk(fd, info)
     result.uncompressed += len(data)
     wanted = list(specs)
-    if info.counts is not None and (info.index_offsets or not info.counts):
-        located = _indexed(fd, info, wanted)
-    else:  # no (complete) message index: walk the records
-        located = _walk(data, set(wanted), BatchResult())
+    # (without a complete message index, the records are walked)
+    located = _indexed(fd, info, wanted) if _has_index(info) else _walk(data, set(wanted), BatchResult())
+    _decode_located(data, located, specs, start, end, result, cdr_defs or {}, info.offset)
+
+
+def _has_index(info: ChunkInfo) -> bool:
+    return info.counts is not None and bool(info.index_offsets or not info.counts)
+
+
+def _decode_group(fd: int, infos: Sequence[ChunkInfo], specs: dict[int, tuple[str, ...] | None],
+                  start: int | None, end: int | None, result: BatchResult, cdr_defs: Mapping[int, str]) -> None:
+    """Small chunks (a real-time session closes one every 0.25 s: ~25 ticks) decoded as one.
+
+    Each chunk is read and CRC-checked alone and its Message Index offsets checked against its own
+    size; then the records of all are joined and their messages decoded together, with every
+    message held to the end of its own chunk. Per chunk, that was most of the work: an hour of
+    vehicle log is 14 400 chunks. If anything in the joined records does not check out, each chunk
+    is decoded alone, so that only a damaged one is lost.
+    """
+    wanted = list(specs)
+    datas: list[bytes] = []
+    good: list[ChunkInfo] = []
+    found: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+    base = 0
+    for info in infos:
+        try:
+            data = read_chunk(fd, info)
+            located = _indexed(fd, info, wanted)
+            for _cid, (_times, offs) in located.items():
+                if offs.size and (int(offs.min()) < 0 or int(offs.max()) + _MESSAGE_DATA > len(data)):
+                    raise ChunkError(f"chunk at byte {info.offset}: message index points outside the chunk")
+        except ChunkError as exc:
+            result.errors.append(str(exc))
+            continue
+        finally:
+            result.done_chunks += 1
+        result.uncompressed += len(data)
+        datas.append(data)
+        good.append(info)
+        for cid, (times, offs) in located.items():
+            found.setdefault(cid, []).append((times, offs + base, np.full(offs.size, base + len(data), np.int64)))
+        base += len(data)
+    joined = b"".join(datas)
+    merged = {cid: tuple(np.concatenate(x) for x in zip(*parts, strict=True)) for cid, parts in found.items()}
+    try:
+        _decode_located(joined, {cid: (t, o) for cid, (t, o, _l) in merged.items()}, specs, start, end, result,
+                        cdr_defs, infos[0].offset, {cid: lim for cid, (_t, _o, lim) in merged.items()})
+    except ChunkError:  # (nothing of the group is in result yet)
+        for info in good:  # one by one: the damaged chunk is named and skipped, the others kept
+            try:
+                decode_chunk(fd, info, specs, start, end, result, cdr_defs)
+            except ChunkError as exc:
+                result.errors.append(str(exc))
+
+
+def _decode_located(data: bytes, located: Mapping[int, tuple[np.ndarray, np.ndarray]],
+                    specs: dict[int, tuple[str, ...] | None], start: int | None, end: int | None,
+                    result: BatchResult, cdr_defs: Mapping[int, str], chunk_at: int,
+                    limits: Mapping[int, np.ndarray] | None = None) -> None:
+    """The wanted messages of ``data`` (one chunk's records, or several joined), at ``located``
+    (log times, record offsets per channel). Every message is checked before any is decoded, so a
+    ChunkError leaves ``result`` as it was."""
     arr = np.frombuffer(data, np.uint8)
-    numeric: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
-    for cid in wanted:
+    bounds: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+    for cid in specs:
         if cid not in located:
             continue
         times, offs = located[cid]
+        lim = limits.get(cid) if limits is not None else None
         if start is not None or end is not None:
             keep = np.ones(times.size, dtype=bool)
             if start is not None:
@@ -284,12 +349,17 @@ def decode_chunk(fd: int, info: ChunkInfo, specs: dict[int, tuple[str, ...] | No
             if end is not None:
                 keep &= times < end
             times, offs = times[keep], offs[keep]
+            lim = lim[keep] if lim is not None else None
         if times.size == 0:
             continue
         if times.size > 1 and not (np.diff(offs) > 0).all():  # file order, as the writer wrote them
             order = np.argsort(offs, kind="stable")
             times, offs = times[order], offs[order]
-        a, b = _payload_bounds(arr, offs, cid, info.offset)
+            lim = lim[order] if lim is not None else None
+        a, b = _payload_bounds(arr, offs, cid, chunk_at, lim)
+        bounds.append((cid, times, a, b))
+    numeric: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+    for cid, times, a, b in bounds:
         if cid in cdr_defs:
             layout = cdr.layout(cdr_defs[cid])
             if layout is not None:
@@ -473,14 +543,38 @@ def decode_batch(path: str, chunks: Sequence[ChunkInfo], specs: dict[int, tuple[
     A damaged chunk is skipped and named in ``errors``; the others are decoded.
     """
     result = BatchResult()
+    cdr_defs = cdr_defs or {}
     fd = os.open(path, os.O_RDONLY)
+    group: list[ChunkInfo] = []
+    size = 0
+
+    def flush() -> None:
+        nonlocal size
+        if len(group) > 1:
+            _decode_group(fd, group, specs, start, end, result, cdr_defs)
+        elif group:
+            one(group[0])
+        group.clear()
+        size = 0
+
+    def one(info: ChunkInfo) -> None:
+        try:
+            decode_chunk(fd, info, specs, start, end, result, cdr_defs)
+        except ChunkError as exc:
+            result.errors.append(str(exc))
+        result.done_chunks += 1
+
     try:
         for info in chunks:
-            try:
-                decode_chunk(fd, info, specs, start, end, result, cdr_defs)
-            except ChunkError as exc:
-                result.errors.append(str(exc))
-            result.done_chunks += 1
+            if info.uncompressed_size <= GROUP_CHUNKS_BELOW and _has_index(info):
+                group.append(info)
+                size += info.uncompressed_size
+                if size >= GROUP_BYTES:
+                    flush()
+                continue
+            flush()
+            one(info)
+        flush()
     finally:
         os.close(fd)
     return result
