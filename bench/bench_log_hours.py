@@ -34,7 +34,9 @@ Sections (each in a fresh process):
    interleaved rounds: ``rovgcs replay``'s data path from nothing (imports included) to the first
    telemetry batch (``ReplayData.open`` + ``ReplaySource``, as bench_logs.py section 3), with
    ``read_index`` and ``ReplayData.open`` alone; then ``load_run(topics=["/params"])`` and a 30 s
-   window in the middle (``start=``, ``end=``) of each.
+   window in the middle (``start=``, ``end=``) of each;
+4. reading the whole long log (fresh process): decompressing every chunk, ``load_run`` of the
+   ticks (the small chunks decoded in groups, and one by one as before), and of everything.
 
 ``--quick``: half an hour, 30 s of real time, 2 rounds. The logs are written to a temporary
 directory (or ``--dir``) and deleted at the end unless ``--keep``.
@@ -328,6 +330,27 @@ print(json.dumps(out))
 """
 
 
+_WHOLE_CHILD = r"""
+import json, os, sys, time
+sys.path.insert(0, sys.argv[2])
+from autopilot.log import chunks, load_run
+from autopilot.log.index import read_index
+index = read_index(sys.argv[1])
+fd = os.open(sys.argv[1], os.O_RDONLY)
+t = time.perf_counter()
+for info in index.chunks:
+    chunks.read_chunk(fd, info)
+out = {"decompress_s": time.perf_counter() - t, "chunks": len(index.chunks)}
+t = time.perf_counter(); load_run(sys.argv[1], topics=["/controller/tick"]); out["ticks_s"] = time.perf_counter() - t
+grouped_below, chunks.GROUP_CHUNKS_BELOW = chunks.GROUP_CHUNKS_BELOW, 0
+t = time.perf_counter(); load_run(sys.argv[1], topics=["/controller/tick"])
+out["ticks_alone_s"] = time.perf_counter() - t
+chunks.GROUP_CHUNKS_BELOW = grouped_below
+t = time.perf_counter(); load_run(sys.argv[1]); out["whole_s"] = time.perf_counter() - t
+print(json.dumps(out))
+"""
+
+
 def child(code: str, path: Path) -> dict[str, Any]:
     out = subprocess.run([PY, "-c", code, str(path), str(ROOT)], env=ENV, check=True, capture_output=True,
                          text=True)
@@ -478,6 +501,14 @@ def section_opening(args: argparse.Namespace, long_log: Path, minute_log: Path) 
     params_ratio = best("long", "params_s", reads) / best("minute", "params_s", reads)
     window_ratio = best("long", "window_s", reads) / best("minute", "window_s", reads)
     print(f"   ratios {args.hours:g} h / 1 min: /params {params_ratio:.2f}, 30 s window {window_ratio:.2f}")
+
+    print(f"\n4. reading the whole {args.hours:g} h log, fresh process", flush=True)
+    w = child(_WHOLE_CHILD, long_log)
+    d = w["decompress_s"]
+    print(f"   decompress every chunk (zstd + CRC, one thread): {d:.2f} s ({w['chunks']} chunks)")
+    print(f"   load_run(topics=['/controller/tick']): {w['ticks_s']:.2f} s = {w['ticks_s'] / d:.1f}x; the small chunks "
+          f"decoded one by one instead of in groups: {w['ticks_alone_s']:.2f} s = {w['ticks_alone_s'] / d:.1f}x")
+    print(f"   load_run of everything (the MAVLink traffic is JSON): {w['whole_s']:.2f} s = {w['whole_s'] / d:.1f}x")
 
 
 if __name__ == "__main__":
