@@ -30,19 +30,27 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from autopilot.core.allocation import Allocation
 from autopilot.core.trajectory import Trajectory
-from autopilot.log import Run, export_csv
-from autopilot.log.progress import TerminalProgress
-from autopilot.replay import UsageError, load
 from autopilot.vocabulary.params import defaults
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_MISSION, TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
 from sim import metrics as metrics_mod
-from sim.runner import RunResult, Trace
+from sim.report import Curves
+from sim.report_worker import ReportWorker
 from sim.scenario import CONTROLLERS, Scenario
+
+if TYPE_CHECKING:
+    from autopilot.log import Run
+    from autopilot.log.progress import Progress
+    from sim.runner import RunResult
+
+# autopilot.log (0.2 s of imports) is imported where it is used: `rov-sim report` starts its
+# drawing process before, so that the process does not wait for it (sim.report_worker).
 
 #: The simulator's disturbance events on /log (sim.runner): "sim: LABEL at t = T s".
 _EVENT = re.compile(r"^sim: (?P<label>.+) at t = (?P<t>[-+0-9.eE]+) s$")
@@ -51,9 +59,39 @@ _CONTROLLER_NAMES = {v: k for k, v in CONTROLLERS.items()}
 REPORT_TOPICS = (TOPIC_TICK, TOPIC_TRUTH, TOPIC_PARAMS, TOPIC_MISSION, TOPIC_LOG)
 
 
+class UsageError(Exception):
+    """Bad arguments or input: one line on stderr, exit status 2.
+
+    The same failures as :class:`autopilot.replay.UsageError`, which is not imported here: that
+    module brings the controller and scipy (0.3–0.5 s) that a report or an export does not use.
+    """
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(message)
+
+
+def load(path: Path, topics: Sequence[str] | None = None, progress: Progress | None = None) -> Run:
+    """``load_run`` with the failures a user can cause turned into :class:`UsageError`."""
+    from autopilot.log import NotMcapError
+    from autopilot.log.reader import check_file, load_indexed, read_index
+
+    try:
+        check_file(path)
+        index = read_index(path)
+    except FileNotFoundError:
+        raise UsageError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise UsageError(f"{path}: is a directory, not a log") from None
+    except NotMcapError as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        return load_indexed(path, index, topics, progress=progress)
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
 
 
 @dataclass
@@ -64,8 +102,11 @@ class LogReport:
     notes: list[str]
 
 
-def _column(run: Run, topic: str, name: str) -> np.ndarray:
-    return np.asarray(run.topic(topic)[name], dtype=np.float64)
+def _column(run: Run, topic: str, name: str, *, contiguous: bool = False) -> np.ndarray:
+    """A float64 column; ``contiguous``: in C order, for the columns read many times (a CDR column
+    is a strided view of its records: one copy, 8 ms for an hour of ticks, makes each later pass faster)."""
+    column = run.topic(topic)[name]
+    return np.ascontiguousarray(column, dtype=np.float64) if contiguous else np.asarray(column, dtype=np.float64)
 
 
 def reference_of(traj: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -85,11 +126,21 @@ def reference_of(traj: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return r, rd
 
 
-def result_from_log(run: Run) -> LogReport:
-    """The :class:`~sim.runner.RunResult` of a logged run (trace, metrics, events) and notes on it.
+@dataclass
+class _Rebuilt:
+    """What the log gives before the metrics: the trace's signals (a :class:`sim.runner.Trace`'s fields)."""
 
-    Raises :class:`~autopilot.replay.UsageError` when the log has no controller ticks.
-    """
+    trace: SimpleNamespace
+    controller: str
+    params: dict[str, float]
+    traj: Trajectory
+    waypoints: tuple[Any, ...]
+    events: list[tuple[float, str]]
+    notes: list[str]
+    sim_s: float
+
+
+def _rebuild(run: Run) -> _Rebuilt:
     ticks = run.topic(TOPIC_TICK)
     n = len(ticks)
     if n == 0:
@@ -97,15 +148,13 @@ def result_from_log(run: Run) -> LogReport:
     notes: list[str] = []
     params = run.params.initial or defaults()
     controller = _CONTROLLER_NAMES.get(int(params.get("CTL_TYPE", 2)), "extended")
-    t = _column(run, TOPIC_TICK, "t_sim")
-    ref = _column(run, TOPIC_TICK, "ref")
-    ref_rate = _column(run, TOPIC_TICK, "ref_rate")
+    t, ref, ref_rate = (_column(run, TOPIC_TICK, f, contiguous=True) for f in ("t_sim", "ref", "ref_rate"))
     cols = {name: _column(run, TOPIC_TICK, name) for name in
             ("depth_meas", "volts1", "volts2", "theta_hat", "sigma_hat", "u_a", "u_m", "u_pid")}
 
     truth = run.topic(TOPIC_TRUTH)
     if len(truth) == n:  # one truth per tick, logged with it
-        depth, thrust1, thrust2 = (_column(run, TOPIC_TRUTH, f) for f in ("z", "thrust1", "thrust2"))
+        depth, thrust1, thrust2 = (_column(run, TOPIC_TRUTH, f, contiguous=True) for f in ("z", "thrust1", "thrust2"))
     elif len(truth) > 1:  # not one per tick: the plant's state at each tick's time
         tt = _column(run, TOPIC_TRUTH, "t_sim")
         depth, thrust1, thrust2 = (np.interp(t, tt, _column(run, TOPIC_TRUTH, f))
@@ -126,7 +175,7 @@ def result_from_log(run: Run) -> LogReport:
     traj = Trajectory(mission.waypoints if mission else [], float(ref[0]))
     if mission is not None:
         r_m, rd_m = reference_of(traj, t)
-        follows = bool(np.all((r_m == ref) & (rd_m == ref_rate)))
+        follows = bool(np.array_equal(r_m, ref) and np.array_equal(rd_m, ref_rate))
     else:
         follows = False
     if not follows:
@@ -140,56 +189,95 @@ def result_from_log(run: Run) -> LogReport:
         match = _EVENT.match(ev.message)
         if ev.name == "sim" and match:
             events.append((float(match["t"]), match["label"]))
-
-    trace = Trace(t, ref, ref_rate, depth, cols["depth_meas"], thrust1, thrust2, cols["volts1"], cols["volts2"],
-                  cols["theta_hat"], cols["sigma_hat"], cols["u_a"], cols["u_m"], cols["u_pid"])
-    m = metrics_mod.compute(t, ref, ref_rate, depth, trace.thrust, traj, [te for te, _ in events])
-    m["sim_s"] = n * float(ticks["dt"][0])  # as the runner counts it: ticks × h
-    m["wall_s"] = float(run.end_metadata["duration_s"]) if run.end_metadata and "duration_s" in run.end_metadata \
-        else math.nan
-    md = run.metadata
-    name = str(md.get("scenario") or run.path.stem)
-    scenario = Scenario(name=name, source=str(md.get("scenario_file") or run.path), description="",
-                        duration_s=m["sim_s"], seed=int(md.get("seed") or 0), controller=controller,
-                        start_depth_m=float(ref[0]), waypoints=tuple(mission.waypoints if mission else ()),
-                        params=params)
     if run.truncated:
         notes.append(run.note)
-    return LogReport(RunResult(scenario, controller, params, m, events, trace), notes)
+    trace = SimpleNamespace(t=t, ref=ref, ref_rate=ref_rate, depth=depth, depth_meas=cols["depth_meas"],
+                            thrust1=thrust1, thrust2=thrust2, volts1=cols["volts1"], volts2=cols["volts2"],
+                            theta_hat=cols["theta_hat"], sigma_hat=cols["sigma_hat"], u_a=cols["u_a"],
+                            u_m=cols["u_m"], u_pid=cols["u_pid"])
+    return _Rebuilt(trace, controller, params, traj, tuple(mission.waypoints if mission else ()), events, notes,
+                    n * float(ticks["dt"][0]))  # as the runner counts it: ticks × h
+
+
+def _metrics(run: Run, rb: _Rebuilt) -> dict[str, Any]:
+    tr = rb.trace
+    m = metrics_mod.compute(tr.t, tr.ref, tr.ref_rate, tr.depth, tr.thrust1 + tr.thrust2, rb.traj,
+                            [te for te, _ in rb.events])
+    m["sim_s"] = rb.sim_s
+    m["wall_s"] = float(run.end_metadata["duration_s"]) if run.end_metadata and "duration_s" in run.end_metadata \
+        else math.nan
+    return m
+
+
+def _name(run: Run) -> str:
+    return str(run.metadata.get("scenario") or run.path.stem)
+
+
+def result_from_log(run: Run) -> LogReport:
+    """The :class:`~sim.runner.RunResult` of a logged run (trace, metrics, events) and notes on it.
+
+    Raises :class:`UsageError` when the log has no controller ticks.
+    """
+    from sim.runner import TRACE_FIELDS, RunResult, Trace
+
+    rb = _rebuild(run)
+    m = _metrics(run, rb)
+    md = run.metadata
+    scenario = Scenario(name=_name(run), source=str(md.get("scenario_file") or run.path), description="",
+                        duration_s=m["sim_s"], seed=int(md.get("seed") or 0), controller=rb.controller,
+                        start_depth_m=float(rb.trace.ref[0]), waypoints=rb.waypoints, params=rb.params)
+    trace = Trace(*(getattr(rb.trace, f) for f in TRACE_FIELDS))
+    return LogReport(RunResult(scenario, rb.controller, rb.params, m, rb.events, trace), rb.notes)
 
 
 # --- rov-sim report -----------------------------------------------------------------------------
 
 def report_main(argv: Sequence[str] | None = None) -> int:
-    """``rov-sim report LOG.mcap [--out DIR]``: metrics.json and report.png of a logged run."""
+    """``rov-sim report LOG.mcap [--out DIR]``: metrics.json and report.png of a logged run.
+
+    The figure is drawn by a :class:`sim.report_worker.ReportWorker`, started before the log is
+    read so that matplotlib is imported on another core meanwhile.
+    """
     p = _Parser(prog="rov-sim report", description="Metrics and figures of a run, from its MCAP log.")
     p.add_argument("log", type=Path, metavar="LOG.mcap")
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="output directory (default: LOG-report/ next to the log)")
     try:
         args = p.parse_args(list(sys.argv[1:] if argv is None else argv))
-        with TerminalProgress(f"reading {args.log.name}") as bar:
-            run = load(args.log, REPORT_TOPICS, progress=bar)
-        rep = result_from_log(run)
     except UsageError as exc:
         print(f"rov-sim report: error: {exc}", file=sys.stderr)
         return 2
-    out: Path = args.out if args.out is not None else args.log.with_name(f"{args.log.stem}-report")
-    from sim import report
+    with ReportWorker.start() as painter:
+        return _report(args.log, args.out, painter)
+
+
+def _report(log: Path, out: Path | None, painter: ReportWorker) -> int:
+    from autopilot.log.progress import TerminalProgress
+
+    try:
+        with TerminalProgress(f"reading {log.name}") as bar:
+            run = load(log, REPORT_TOPICS, progress=bar)
+        rb = _rebuild(run)
+    except UsageError as exc:
+        print(f"rov-sim report: error: {exc}", file=sys.stderr)
+        return 2
+    painter.curves(Curves.of(rb.trace), rb.controller, rb.events)  # drawn while the metrics are computed
+    metrics = _metrics(run, rb)
+    out = out if out is not None else log.with_name(f"{log.stem}-report")
     from sim.cli import _metrics_json, _metrics_lines, _write_json  # the same files and lines as `rov-sim run`
 
     try:
         if out.exists() and not out.is_dir():
             raise NotADirectoryError(f"--out {out}: exists and is not a directory")
         out.mkdir(parents=True, exist_ok=True)
-        _write_json(out / "metrics.json", _metrics_json(rep.result.metrics))
-        png = report.run_report(rep.result, out / "report.png")
+        _write_json(out / "metrics.json", _metrics_json(metrics))
+        png = painter.finish(_name(run), metrics, out / "report.png")
     except OSError as exc:
         print(f"rov-sim report: error: {exc}", file=sys.stderr)
         return 1
-    for note in rep.notes:
-        print(f"{args.log}: note: {note}")
-    print(_metrics_lines(rep.result.controller, rep.result.metrics))
+    for note in rb.notes:
+        print(f"{log}: note: {note}")
+    print(_metrics_lines(rb.controller, metrics))
     print(f"wrote {out / 'metrics.json'}, {png}")
     return 0
 
@@ -198,6 +286,9 @@ def report_main(argv: Sequence[str] | None = None) -> int:
 
 def export_main(argv: Sequence[str] | None = None) -> int:
     """``rov-sim export LOG.mcap --csv DIR``: one CSV per topic."""
+    from autopilot.log import export_csv
+    from autopilot.log.progress import TerminalProgress
+
     p = _Parser(prog="rov-sim export", description="The signals of a run's MCAP log as CSV, one file per topic.")
     p.add_argument("log", type=Path, metavar="LOG.mcap")
     p.add_argument("--csv", type=Path, metavar="DIR", required=True, help="directory of the CSV files")

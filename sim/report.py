@@ -1,130 +1,222 @@
 """PNG reports in the style of the paper's Fig. 7 (depth vs reference) and Fig. 8 (depth, thrust, θ̂ σ̂).
 
-matplotlib with the Agg back end only (no display needed); imported lazily by the CLI.
+matplotlib (a :class:`~matplotlib.figure.Figure` on an Agg canvas, no pyplot: no display, no
+global figure list) is imported on first use, not with this module, so :func:`envelope` and
+:class:`Curves` cost a tool nothing until it draws. ``rov-sim report`` draws in a background
+process that imports matplotlib while the log is read (:mod:`sim.report_worker`); the Fig. 8
+figure is therefore built in steps (:class:`Fig8`): the axes and their labels need no data, the
+curves need the trace, the titles need the metrics.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from types import SimpleNamespace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # (after choosing the back end)
 import numpy as np
 
-from sim.runner import RunResult
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from sim.runner import RunResult
 
 _COLORS = {"pid": "tab:green", "l1": "tab:blue", "extended": "tab:red"}
 _LABELS = {"pid": "PID", "l1": r"$\mathcal{L}_1$", "extended": r"extended $\mathcal{L}_1$ (+PID)"}
 
+#: Resolution of the PNG files (pixels per inch) and size of the Fig. 8 figure (inches): 1100 × 990 px.
+DPI = 110
+FIG8_SIZE = (10.0, 9.0)
+#: Fixed margins of the Fig. 8 figure (fractions of the figure). tight_layout would draw the
+#: whole figure once more to measure it (+0.85 s for an hour's report).
+_FIG8_MARGINS = {"left": 0.075, "right": 0.985, "top": 0.965, "bottom": 0.06, "hspace": 0.16}
+#: Pixel columns of a Fig. 8 plotting area (about 1000).
+PLOT_COLUMNS = round(FIG8_SIZE[0] * DPI * (_FIG8_MARGINS["right"] - _FIG8_MARGINS["left"]))
+#: Buckets per line for :func:`envelope`: two per pixel column.
+BUCKETS = 2 * PLOT_COLUMNS
+#: PNG compression (zlib level, 0-9). Level 1 writes the 1100 × 990 figure in half the time of
+#: PIL's default 6 for a file about 10 % larger; the pixels are the same.
+PNG_COMPRESS_LEVEL = 1
 
-def _depth_axis(ax: plt.Axes) -> None:
+#: The Fig. 8 lines: (panel, trace field, label, style). Labels of the controller's line are
+#: completed by :meth:`Fig8.curves`.
+_FIG8_LINES = (
+    (0, "ref", "desired trajectory", {"color": "k", "ls": "--", "lw": 1.2}),
+    (0, "depth", "{controller} (true depth)", {"lw": 1.2}),
+    (1, "thrust1", "thruster 1", {"lw": 0.8}),
+    (1, "thrust2", "thruster 2", {"lw": 0.8, "ls": "--"}),
+    (2, "theta_hat", r"$\hat\theta$ (N per unit $\|\eta\|_\infty$)", {"lw": 0.8}),
+    (2, "sigma_hat", r"$\hat\sigma$ (N)", {"lw": 0.8}),
+)
+_LEGEND_AT = ("lower right", "upper right", "upper right")
+
+
+def envelope(t: np.ndarray, y: np.ndarray, buckets: int = BUCKETS) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, y)`` thinned for drawing to the minimum and maximum of ``buckets`` runs of samples.
+
+    Each bucket of consecutive samples keeps its lowest and highest sample, in time order, and
+    the first and last samples of the series are kept: with two buckets per pixel column, a
+    line drawn from the result covers in every column the same vertical span as the full series,
+    so a spike of one tick in an hour of log is drawn at its full height. A bucket without a
+    finite sample keeps one NaN, so a gap stays a gap. Series of at most ``2 * buckets`` samples
+    are returned as they are.
+    """
+    t = np.asarray(t)
+    y = np.asarray(y, dtype=np.float64)
+    n = len(y)
+    if n <= 2 * buckets:
+        return t, y
+    per = -(-n // buckets)  # ceil: at most `buckets` buckets
+    full = (n // per) * per
+    finite = np.isfinite(y)
+    if finite.all():  # (the usual case: no copies)
+        lows = highs = y
+    else:
+        lows, highs = np.where(finite, y, np.inf), np.where(finite, y, -np.inf)
+    starts = np.arange(0, full, per)
+    parts = [np.array([0, n - 1])]
+    for source, pick in ((lows, np.argmin), (highs, np.argmax)):
+        parts.append(starts + pick(source[:full].reshape(-1, per), axis=1))
+        if full < n:
+            parts.append(np.array([full + int(pick(source[full:]))]))
+    idx = np.unique(np.concatenate(parts))
+    return t[idx], y[idx]
+
+
+@dataclass
+class Curves:
+    """The lines of a Fig. 8 figure, each thinned by :func:`envelope` (a few thousand points).
+
+    ``lines`` maps a trace field (``ref``, ``depth``, ``thrust1``, ``thrust2``, ``theta_hat``,
+    ``sigma_hat``) to its times and values. Small and picklable: it is what the drawing process
+    receives instead of the whole trace.
+    """
+
+    lines: dict[str, tuple[np.ndarray, np.ndarray]]
+
+    @classmethod
+    def of(cls, trace: Any) -> Curves:
+        """The curves of a :class:`sim.runner.Trace` (or anything with the same fields)."""
+        t = np.asarray(trace.t, dtype=np.float64)
+        return cls({name: envelope(t, getattr(trace, name)) for _, name, _, _ in _FIG8_LINES})
+
+
+def _mpl() -> tuple[type[Figure], Any]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    return Figure, FigureCanvasAgg
+
+
+def _new_figure(figsize: tuple[float, float]) -> Figure:
+    figure_cls, canvas_cls = _mpl()
+    fig = figure_cls(figsize=figsize, dpi=DPI)
+    canvas_cls(fig)
+    return fig
+
+
+def _depth_axis(ax: Axes) -> None:
     ax.invert_yaxis()  # depth is positive down: deeper is lower on the page
     ax.set_ylabel("depth z (m)")
     ax.grid(True, alpha=0.3)
 
 
-def _mark_events(ax: plt.Axes, result: RunResult) -> None:
-    for t, _label in result.events:
+def _mark_events(ax: Axes, events: Sequence[tuple[float, str]]) -> None:
+    for t, _label in events:
         ax.axvline(t, color="0.6", lw=0.6, ls=":")
 
 
-#: Points per line beyond which a plot is thinned (the figure is about 1100 pixels wide).
-MAX_POINTS = 20_000
+def fig8_title(name: str, controller: str, metrics: Mapping[str, Any]) -> str:
+    """Panel (a)'s title: the run, its controller and its metrics."""
+    m, nan = metrics, float("nan")
+    return (f"{name}: {_LABELS[controller]} — settling {m.get('settling_time_s', nan):.1f} s, "
+            f"rms error on ramps {m.get('rms_error_ramps_m', nan) * 100:.2f} cm, lag {m.get('lag_s', nan):.2f} s")
 
 
-def envelope(t: np.ndarray, *ys: np.ndarray, max_points: int = MAX_POINTS) -> tuple[np.ndarray, ...]:
-    """``t`` and ``ys`` thinned to about ``max_points`` for drawing, keeping each bucket's extremes.
-
-    Per bucket of consecutive samples, the first sample and the minimum and maximum of every
-    series are kept (in time order), so a spike of one tick in an hour of log is still drawn.
-    Short series are returned as they are.
-    """
-    n = len(t)
-    if n <= max_points:
-        return (t, *ys)
-    per = max(1, (3 * len(ys) * n) // max_points)
-    starts = np.arange(0, n, per)
-    keep = [starts]
-    for y in ys:
-        yy = np.where(np.isfinite(y), y, np.nan)
-        pad = (-n) % per
-        block = np.concatenate([yy, np.full(pad, np.nan)]).reshape(-1, per)
-        valid = ~np.isnan(block).all(axis=1)
-        lo = np.zeros(block.shape[0], dtype=np.int64)
-        hi = np.zeros(block.shape[0], dtype=np.int64)
-        lo[valid] = np.nanargmin(block[valid], axis=1)
-        hi[valid] = np.nanargmax(block[valid], axis=1)
-        keep += [starts + lo, starts + hi]
-    idx = np.unique(np.clip(np.concatenate(keep), 0, n - 1))
-    return (t[idx], *(y[idx] for y in ys))
+def thrust_title(metrics: Mapping[str, Any]) -> str:
+    """Panel (b)'s title."""
+    return f"holding thrust {metrics.get('holding_thrust_n', float('nan')):.2f} N total"
 
 
-def run_report(result: RunResult, path: Path) -> Path:
+class Fig8:
     """Fig. 8 layout: (a) depth and reference, (b) force of each thruster, (c) θ̂ and σ̂.
 
-    Runs longer than :data:`MAX_POINTS` ticks are drawn from their :func:`envelope` (an hour at
-    100 Hz is 360 000 points for a thousand pixels); the metrics are computed on every tick.
+    Built in three steps so that the first can run before the data exists: ``Fig8()`` (axes,
+    labels, grid), :meth:`curves` (the lines, the disturbance times, the legends), :meth:`titles`
+    (the metrics); then :meth:`save`.
     """
-    tr = result.trace
-    if tr is None:
-        raise ValueError("the run kept no trace (record=False)")
-    tr = _thinned(tr)
-    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
-    a, b, c = axes
-    color = _COLORS.get(result.controller, "k")
-    a.plot(tr.t, tr.ref, "k--", lw=1.2, label="desired trajectory")
-    a.plot(tr.t, tr.depth, color=color, lw=1.2, label=f"{_LABELS[result.controller]} (true depth)")
-    _depth_axis(a)
-    _mark_events(a, result)
-    m = result.metrics
-    settle = m.get("settling_time_s", float("nan"))
-    a.set_title(f"{result.scenario.name}: {_LABELS[result.controller]} — settling {settle:.1f} s, "
-                f"rms error on ramps {m.get('rms_error_ramps_m', float('nan')) * 100:.2f} cm, "
-                f"lag {m.get('lag_s', float('nan')):.2f} s", fontsize=10)
-    a.legend(loc="lower right", fontsize=8)
-    a.text(0.005, 0.02, "(a) depth", transform=a.transAxes, fontsize=9)
 
-    b.plot(tr.t, tr.thrust1, lw=0.8, label="thruster 1")
-    b.plot(tr.t, tr.thrust2, lw=0.8, ls="--", label="thruster 2")
-    b.set_ylabel("force (N)")
-    b.grid(True, alpha=0.3)
-    _mark_events(b, result)
-    b.legend(loc="upper right", fontsize=8)
-    b.set_title(f"holding thrust {m.get('holding_thrust_n', float('nan')):.2f} N total", fontsize=9)
-    b.text(0.005, 0.02, "(b) thrust, positive down", transform=b.transAxes, fontsize=9)
+    def __init__(self) -> None:
+        self.figure = fig = _new_figure(FIG8_SIZE)
+        a, b, c = self.axes = fig.subplots(3, 1, sharex=True)
+        _depth_axis(a)
+        a.text(0.005, 0.02, "(a) depth", transform=a.transAxes, fontsize=9)
+        b.set_ylabel("force (N)")
+        b.grid(True, alpha=0.3)
+        b.text(0.005, 0.02, "(b) thrust, positive down", transform=b.transAxes, fontsize=9)
+        c.set_ylabel("estimate")
+        c.set_xlabel("time (s)")
+        c.grid(True, alpha=0.3)
+        c.text(0.005, 0.02, "(c) adaptive parameters", transform=c.transAxes, fontsize=9)
+        fig.subplots_adjust(**_FIG8_MARGINS)
 
-    c.plot(tr.t, tr.theta_hat, lw=0.8, label=r"$\hat\theta$ (N per unit $\|\eta\|_\infty$)")
-    c.plot(tr.t, tr.sigma_hat, lw=0.8, label=r"$\hat\sigma$ (N)")
-    c.set_ylabel("estimate")
-    c.set_xlabel("time (s)")
-    c.grid(True, alpha=0.3)
-    _mark_events(c, result)
-    c.legend(loc="upper right", fontsize=8)
-    c.text(0.005, 0.02, "(c) adaptive parameters", transform=c.transAxes, fontsize=9)
-    # Fixed margins: tight_layout draws the whole figure once more to measure it (+0.85 s for an hour).
-    fig.subplots_adjust(left=0.075, right=0.985, top=0.965, bottom=0.06, hspace=0.16)
+    def curves(self, curves: Curves, controller: str, events: Sequence[tuple[float, str]]) -> None:
+        for panel, name, label, style in _FIG8_LINES:
+            t, y = curves.lines[name]
+            if name == "depth":
+                style = {**style, "color": _COLORS.get(controller, "k")}
+            self.axes[panel].plot(t, y, label=label.format(controller=_LABELS[controller]), **style)
+        for ax, loc in zip(self.axes, _LEGEND_AT, strict=True):
+            _mark_events(ax, events)
+            ax.legend(loc=loc, fontsize=8)
+
+    def titles(self, name: str, controller: str, metrics: Mapping[str, Any]) -> None:
+        self.axes[0].set_title(fig8_title(name, controller, metrics), fontsize=10)
+        self.axes[1].set_title(thrust_title(metrics), fontsize=9)
+
+    def save(self, path: Path) -> Path:
+        return _save(self.figure, path)
+
+
+def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return path
 
 
-def _thinned(tr: Any) -> Any:
-    if len(tr.t) <= MAX_POINTS:
-        return tr
-    t, ref, depth, th1, th2, theta, sigma = envelope(tr.t, tr.ref, tr.depth, tr.thrust1, tr.thrust2, tr.theta_hat,
-                                                     tr.sigma_hat)
-    return SimpleNamespace(t=t, ref=ref, depth=depth, thrust1=th1, thrust2=th2, theta_hat=theta, sigma_hat=sigma)
+def run_report(result: RunResult, path: Path) -> Path:
+    """The Fig. 8 figure of a run as a PNG file.
+
+    The lines are drawn from their :func:`envelope` (an hour at 100 Hz is 360 000 points for a
+    thousand pixel columns); the metrics in the titles are computed on every tick.
+    """
+    if result.trace is None:
+        raise ValueError("the run kept no trace (record=False)")
+    fig = Fig8()
+    fig.curves(Curves.of(result.trace), result.controller, result.events)
+    fig.titles(result.scenario.name, result.controller, result.metrics)
+    return fig.save(path)
+
+
+def warm_up() -> None:
+    """Import matplotlib and pay its first-use costs (fonts, the mathtext parser) on a scratch figure.
+
+    What :mod:`sim.report_worker` does while the log is still being read; the texts drawn are the
+    labels of every controller, so that their layouts are cached for the real figure.
+    """
+    fig = _new_figure((2.0, 1.0))
+    texts = [*_LABELS.values(), *(label for _, _, label, _ in _FIG8_LINES), "0.5 time (s) −1"]
+    for i, text in enumerate(texts):
+        fig.text(0.01, i / len(texts), text, fontsize=8 + i % 3)
+    fig.canvas.draw()
 
 
 def compare_report(results: Sequence[RunResult], path: Path) -> Path:
     """Fig. 7 layout: every controller's depth over the desired trajectory, and the errors."""
-    fig, (a, b) = plt.subplots(2, 1, figsize=(10, 7.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    fig = _new_figure((10, 7.5))
+    a, b = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     first = results[0]
     assert first.trace is not None
     a.plot(first.trace.t, first.trace.ref, "k--", lw=1.2, label="desired trajectory")
@@ -137,15 +229,12 @@ def compare_report(results: Sequence[RunResult], path: Path) -> Path:
         a.plot(tr.t, tr.depth, color=_COLORS[res.controller], lw=1.1, label=label)
         b.plot(tr.t, (tr.depth - tr.ref) * 100.0, color=_COLORS[res.controller], lw=0.9)
     _depth_axis(a)
-    _mark_events(a, first)
+    _mark_events(a, first.events)
     a.legend(loc="lower right", fontsize=8)
     a.set_title(f"{first.scenario.name}: true depth of each controller and the desired trajectory", fontsize=10)
     b.set_ylabel("error z − r (cm)")
     b.set_xlabel("time (s)")
     b.grid(True, alpha=0.3)
-    _mark_events(b, first)
+    _mark_events(b, first.events)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

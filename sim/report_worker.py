@@ -1,0 +1,189 @@
+"""The process that draws ``rov-sim report``'s figure while the log is being read.
+
+Importing matplotlib and its first drawing (fonts, the mathtext parser) cost about 1.2 s, as
+much as reading an hour of log; one process would do them one after the other. :class:`ReportWorker`
+starts a child process first thing; it imports matplotlib, warms it up and lays out the empty
+Fig. 8 axes (:class:`sim.report.Fig8`) on the second core while the parent reads the log. The
+parent sends the thinned curves as soon as it has them (a few thousand points a line, not the
+trace), computes the metrics meanwhile, then sends the titles and the PNG's path; the child
+draws, writes the file and answers. Measured in docs/logs.md.
+
+Linux forks the child (it starts with numpy and the parent's modules already imported); other
+systems spawn it. Where a child cannot be started, or there is one core only, or the child dies,
+the figure is drawn in the calling process instead: the same file, later.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import signal
+import sys
+import threading
+import traceback
+from collections.abc import Mapping, Sequence
+from multiprocessing.connection import Connection
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from sim.report import Curves
+
+#: How long the parent waits for the child to draw and write the PNG once it has everything.
+DRAW_TIMEOUT_S = 120.0
+
+
+def _context() -> Any:
+    method = "fork" if sys.platform.startswith("linux") else "spawn"
+    return multiprocessing.get_context(method)
+
+
+def _serve(conn: Connection, parent_end: Connection | None) -> None:
+    """The child: warm matplotlib up, lay out the axes, then draw what the parent sends."""
+    if parent_end is not None:
+        parent_end.close()  # (forked: so that the parent's exit is seen as end of file)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # ^C is the parent's to handle; it ends this process
+    try:
+        from sim import report
+
+        report.warm_up()
+        fig = report.Fig8()
+        curves, controller, events = conn.recv()
+        fig.curves(curves, controller, events)
+        name, metrics, path = conn.recv()
+        fig.titles(name, controller, metrics)
+        fig.save(Path(path))
+    except EOFError:  # the parent gave up (bad input, interrupted): nothing to draw
+        return
+    except OSError as exc:
+        _answer(conn, ("oserror", exc.errno, exc.strerror or str(exc), exc.filename))
+    except BaseException:
+        _answer(conn, ("error", traceback.format_exc()))
+    else:
+        _answer(conn, ("done",))
+    finally:
+        conn.close()
+
+
+def _answer(conn: Connection, message: tuple[Any, ...]) -> None:
+    with contextlib.suppress(OSError):  # (the parent is gone: no one to tell)
+        conn.send(message)
+
+
+class ReportWorker:
+    """``with ReportWorker.start() as w: ...; w.curves(...); w.finish(...)``: the Fig. 8 PNG of a report.
+
+    :meth:`curves` and :meth:`finish` also work when no child could be started (``w.child`` is
+    None): the figure is then drawn here, in :meth:`finish`.
+    """
+
+    def __init__(self, child: Any = None, conn: Connection | None = None) -> None:
+        self.child = child
+        self._conn = conn
+        self._curves: tuple[Curves, str, list[tuple[float, str]]] | None = None
+        self._answered = False
+        self._sending: threading.Thread | None = None
+
+    @classmethod
+    def start(cls, *, cores: int | None = None) -> ReportWorker:
+        """A worker with a child process, or without one when ``cores`` (default: all available) is 1."""
+        if cores is None:
+            from autopilot.log.reader import available_cores
+
+            cores = available_cores()
+        if cores < 2:
+            return cls()
+        ctx = _context()
+        ours, theirs = ctx.Pipe()
+        forked = ctx.get_start_method() == "fork"
+        child = ctx.Process(target=_serve, args=(theirs, ours if forked else None), daemon=True,
+                            name="rov-sim report: drawing")
+        try:
+            child.start()
+        except OSError:  # no process to be had (limits): draw here
+            ours.close()
+            theirs.close()
+            return cls()
+        theirs.close()
+        return cls(child, ours)
+
+    def curves(self, curves: Curves, controller: str, events: Sequence[tuple[float, str]]) -> None:
+        """The lines to draw; the child starts on them at once."""
+        self._curves = (curves, controller, list(events))
+        if self._conn is not None:
+            # Sent from a thread: the pipe holds 64 kB and the child reads only once matplotlib
+            # is ready, and the caller has the metrics to compute meanwhile.
+            self._sending = threading.Thread(target=self._send, args=(self._conn, self._curves), daemon=True,
+                                             name="rov-sim report: curves")
+            self._sending.start()
+
+    @staticmethod
+    def _send(conn: Connection, message: tuple[Any, ...]) -> None:
+        with contextlib.suppress(OSError):  # (the child is gone: finish() sees it and draws here)
+            conn.send(message)
+
+    def finish(self, name: str, metrics: Mapping[str, Any], path: Path) -> Path:
+        """The titles and the file: returns ``path`` once written; raises OSError if it cannot be."""
+        if self._curves is None:
+            raise RuntimeError("curves() first")
+        if self._conn is not None:
+            answer = self._ask((name, dict(metrics), str(path)))
+            if answer is not None:
+                if answer[0] == "done":
+                    return path
+                if answer[0] == "oserror":
+                    raise OSError(answer[1], answer[2], answer[3])
+                raise RuntimeError(f"drawing the report failed in its process:\n{answer[1]}")
+        from sim import report  # no child, or it died: the same figure, drawn here
+
+        curves, controller, events = self._curves
+        fig = report.Fig8()
+        fig.curves(curves, controller, events)
+        fig.titles(name, controller, metrics)
+        return fig.save(path)
+
+    def _ask(self, message: tuple[Any, ...]) -> tuple[Any, ...] | None:
+        assert self._conn is not None
+        if self._sending is not None:
+            self._sending.join(DRAW_TIMEOUT_S)
+        try:
+            self._conn.send(message)
+            if self._conn.poll(DRAW_TIMEOUT_S):
+                answer: tuple[Any, ...] = self._conn.recv()
+                self._answered = True
+                return answer
+        except (OSError, EOFError):
+            pass
+        self._stop()
+        return None
+
+    def _stop(self) -> None:
+        if self.child is not None and self.child.is_alive():
+            self.child.terminate()  # (first: a sending thread blocked on the pipe then fails and ends)
+        if self._sending is not None:
+            self._sending.join(5.0)
+            self._sending = None
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+        if self.child is not None:
+            if self.child.is_alive():
+                self.child.terminate()
+            self.child.join(5.0)
+            if self.child.is_alive():  # pragma: no cover - a child that ignores SIGTERM
+                self.child.kill()
+                self.child.join()
+            self.child = None
+
+    def close(self) -> None:
+        """End the child (at once if it has not finished): nothing of it is left running."""
+        if self.child is not None and self._answered:
+            self.child.join(5.0)  # it has answered: it is exiting on its own
+        self._stop()
+
+    def __enter__(self) -> ReportWorker:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
