@@ -230,9 +230,10 @@ def gcs(path: Path, seeks: int) -> dict[str, Any]:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def command(args: list[str]) -> float:
+def command(args: list[str], root: Path | None = None) -> float:
+    env = ENV if root is None else {**os.environ, "PYTHONPATH": str(root.resolve())}
     t0 = time.perf_counter()
-    subprocess.run([PY, *args], env=ENV, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([PY, *args], env=env, check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
 
@@ -244,6 +245,9 @@ def main() -> int:
     ap.add_argument("--seeks", type=int, default=8)
     ap.add_argument("--quick", action="store_true", help="a 600 s log instead of an hour")
     ap.add_argument("--sections", default="1234", help="which sections to run, e.g. 14 (default: all)")
+    ap.add_argument("--report-baseline", type=Path, metavar="SRC",
+                    help="section 4: also time `rov-sim report` of this source tree in the same rounds "
+                         "(before/after; e.g. SRC made by `git archive COMMIT | tar -x -C SRC`)")
     args = ap.parse_args()
     seconds = 600.0 if args.quick else 3600.0
     long_log, minute = make_logs(args.dir, seconds)
@@ -266,7 +270,7 @@ def main() -> int:
     if "3" in args.sections:
         section_gcs(long_log, minute, args.seeks)
     if "4" in args.sections:
-        section_commands(long_log, minute, args.repeat)
+        section_commands(long_log, minute, args.repeat, args.report_baseline)
     return 0
 
 
@@ -338,14 +342,18 @@ print(time.perf_counter() - t0)
 """
 
 
-def section_commands(long_log: Path, minute: Path, repeat: int) -> None:
+def section_commands(long_log: Path, minute: Path, repeat: int, baseline: Path | None = None) -> None:
     from autopilot.log import load_run
 
     n_ticks = len(load_run(long_log, topics=["/controller/tick"]).topic("/controller/tick"))
     print("\n4. whole-log commands on the long log (wall time, fresh processes), and on the one-minute "
           "log (what does not depend on the length)")
     with tempfile.TemporaryDirectory() as tmp:
-        r = rounds_of({
+        before = {} if baseline is None else {
+            "report_base": lambda: command(["-m", "sim.cli", "report", str(long_log), "--out", tmp], baseline),
+            "report1_base": lambda: command(["-m", "sim.cli", "report", str(minute), "--out", tmp], baseline),
+        }
+        r = rounds_of({**before,
             "load": lambda: command(["-c", f"from autopilot.log import load_run; load_run({str(long_log)!r})"]),
             "replay": lambda: command(["-m", "autopilot.cli", "replay", str(long_log)]),
             "report": lambda: command(["-m", "sim.cli", "report", str(long_log), "--out", tmp]),
@@ -361,6 +369,9 @@ def section_commands(long_log: Path, minute: Path, repeat: int) -> None:
           f"({r['steps'] / n_ticks * 1e6:.1f} µs a tick)")
     print(f"   rov-sim report:       {report:.2f} s = {report / load_cmd:.2f}x load_run (one minute: "
           f"{r['report1']:.2f} s)")
+    if baseline is not None:
+        print(f"     the same of {baseline}: {r['report_base']:.2f} s = {r['report_base'] / load_cmd:.2f}x load_run "
+              f"(one minute: {r['report1_base']:.2f} s)")
 
 
 if __name__ == "__main__":

@@ -149,6 +149,7 @@ class Fig8:
     """
 
     def __init__(self) -> None:
+        self._metadata: dict[str, str] = {}
         self.figure = fig = _new_figure(FIG8_SIZE)
         a, b, c = self.axes = fig.subplots(3, 1, sharex=True)
         _depth_axis(a)
@@ -173,16 +174,18 @@ class Fig8:
             ax.legend(loc=loc, fontsize=8)
 
     def titles(self, name: str, controller: str, metrics: Mapping[str, Any]) -> None:
-        self.axes[0].set_title(fig8_title(name, controller, metrics), fontsize=10)
-        self.axes[1].set_title(thrust_title(metrics), fontsize=9)
+        self._metadata = {"Title": fig8_title(name, controller, metrics), "Description": thrust_title(metrics)}
+        self.axes[0].set_title(self._metadata["Title"], fontsize=10)
+        self.axes[1].set_title(self._metadata["Description"], fontsize=9)
 
     def save(self, path: Path) -> Path:
-        return _save(self.figure, path)
+        """The PNG file; its text chunks hold the titles drawn (Title, Description), for tools."""
+        return _save(self.figure, path, self._metadata)
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def _save(fig: Figure, path: Path, metadata: Mapping[str, str] | None = None) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    fig.savefig(path, dpi=DPI, metadata=dict(metadata or {}), pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return path
 
 

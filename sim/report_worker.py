@@ -33,8 +33,9 @@ from sim.report import Curves
 DRAW_TIMEOUT_S = 120.0
 
 
-def _context() -> Any:
-    method = "fork" if sys.platform.startswith("linux") else "spawn"
+def _context(method: str | None = None) -> Any:
+    if method is None:
+        method = "fork" if sys.platform.startswith("linux") else "spawn"
     return multiprocessing.get_context(method)
 
 
@@ -85,15 +86,19 @@ class ReportWorker:
         self._sending: threading.Thread | None = None
 
     @classmethod
-    def start(cls, *, cores: int | None = None) -> ReportWorker:
-        """A worker with a child process, or without one when ``cores`` (default: all available) is 1."""
+    def start(cls, *, cores: int | None = None, method: str | None = None) -> ReportWorker:
+        """A worker with a child process, or without one when ``cores`` (default: all available) is 1.
+
+        ``method``: how the child is started (multiprocessing's start method; default fork on
+        Linux, spawn elsewhere).
+        """
         if cores is None:
             from autopilot.log.reader import available_cores
 
             cores = available_cores()
         if cores < 2:
             return cls()
-        ctx = _context()
+        ctx = _context(method)
         ours, theirs = ctx.Pipe()
         forked = ctx.get_start_method() == "fork"
         child = ctx.Process(target=_serve, args=(theirs, ours if forked else None), daemon=True,
