@@ -39,12 +39,39 @@ def _context(method: str | None = None) -> Any:
     return multiprocessing.get_context(method)
 
 
+def _lean_matplotlib() -> None:
+    """Import matplotlib without the keyword documentation of every artist's ``set()``.
+
+    matplotlib builds it at import, for ``help()``: for each of its ~100 Artist classes it
+    inspects every setter and formats a table (``matplotlib.artist.kwdoc``), 30–40 % of the
+    import (0.3 s here). A drawing process has no use for it; only its docstrings differ (``set()``
+    still takes every property). Done where the internals are as expected (matplotlib 3.x), and
+    only in the child: a process that imports matplotlib for anything else gets it untouched.
+    tests/sim/test_report.py checks that the child's PNG equals, pixel for pixel, one drawn here.
+    """
+    if "matplotlib.artist" in sys.modules:  # (imported already: too late, and not ours to change)
+        return
+    try:
+        import matplotlib.artist as artist
+    except ImportError:  # pragma: no cover - matplotlib is a dependency
+        return
+    if callable(getattr(artist, "kwdoc", None)) and \
+            hasattr(artist.Artist, "_update_set_signature_and_docstring"):
+        artist.kwdoc = _no_kwdoc
+        artist.Artist._update_set_signature_and_docstring = classmethod(lambda cls: None)
+
+
+def _no_kwdoc(artist: Any) -> str:
+    return ""
+
+
 def _serve(conn: Connection, parent_end: Connection | None) -> None:
     """The child: warm matplotlib up, lay out the axes, then draw what the parent sends."""
     if parent_end is not None:
         parent_end.close()  # (forked: so that the parent's exit is seen as end of file)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # ^C is the parent's to handle; it ends this process
     try:
+        _lean_matplotlib()
         from sim import report
 
         report.warm_up()

@@ -195,7 +195,7 @@ def test_no_drawing_process_outlives_the_command(step_run: Path, tmp_path: Path,
     assert multiprocessing.active_children() == []
 
 
-def test_a_progress_bar_on_a_terminal(step_run: Path, tmp_path: Path) -> None:
+def test_a_progress_bar_on_a_terminal_and_the_runs_own_pixels(step_run: Path, tmp_path: Path) -> None:
     master, slave = pty.openpty()
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-m", "sim.cli", "report", str(step_run / "run.mcap"), "--out",
@@ -224,4 +224,6 @@ def test_a_progress_bar_on_a_terminal(step_run: Path, tmp_path: Path) -> None:
         os.close(master)
     assert b"reading run.mcap [" in seen and b"100 %" in seen
     assert seen.endswith(b"\r\x1b[K")  # erased when done
-    assert (tmp_path / "r" / "report.png").is_file()
+    # A fresh command's child imports matplotlib itself (without the keyword docs): the same
+    # pixels as `rov-sim run` drew in this process.
+    assert np.array_equal(_pixels(tmp_path / "r" / "report.png"), _pixels(step_run / "report.png"))
