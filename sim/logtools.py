@@ -3,9 +3,12 @@
     rov-sim report LOG.mcap [--out DIR]   DIR/metrics.json and DIR/report.png, as ``rov-sim run`` writes them
     rov-sim export LOG.mcap --csv DIR     the signals as CSV, one file per topic (autopilot.log.export_csv)
 
-The report rebuilds the run's :class:`sim.runner.Trace` from the log and hands it to the
-simulator's own :func:`sim.metrics.compute` and :func:`sim.report.run_report`, so a report of a
-``rov-sim run`` log is that run's report (the metrics equal its ``metrics.json``, ``wall_s`` aside).
+The report rebuilds the run's trace (the fields of a :class:`sim.runner.Trace`) from the log and
+hands it to the simulator's own :func:`sim.metrics.compute` and Fig. 8 figure (:class:`sim.report.Fig8`),
+so a report of a ``rov-sim run`` log is that run's report (the metrics equal its ``metrics.json``,
+``wall_s`` aside, and the PNG its ``report.png``, pixel for pixel). The figure is drawn by a
+process started before the log is read (:mod:`sim.report_worker`), which imports matplotlib
+meanwhile; the simulator and the controller (scipy) are not imported at all.
 From the log: time, reference and its rate, measured depth, volts, θ̂, σ̂, u_a, u_m, u_PID
 (``/controller/tick``); true depth and thruster forces (``/sitl/truth``); the trajectory
 (``/mission``, starting at the first tick's reference); the disturbance times (the simulator's

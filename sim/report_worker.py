@@ -160,13 +160,13 @@ class ReportWorker:
             raise RuntimeError("curves() first")
         if self._conn is not None:
             answer = self._ask((name, dict(metrics), str(path)))
-            if answer is not None:
-                if answer[0] == "done":
-                    return path
-                if answer[0] == "oserror":
-                    raise OSError(answer[1], answer[2], answer[3])
-                raise RuntimeError(f"drawing the report failed in its process:\n{answer[1]}")
-        from sim import report  # no child, or it died: the same figure, drawn here
+            if answer is not None and answer[0] == "done":
+                return path
+            if answer is not None and answer[0] == "oserror":
+                raise OSError(answer[1], answer[2], answer[3])
+            # Anything else (the child died, hung, or failed otherwise): drawn here, where a
+            # failure that is not the child's own shows with its traceback.
+        from sim import report  # the same figure, drawn here
 
         curves, controller, events = self._curves
         fig = report.Fig8()
