@@ -51,6 +51,8 @@ _FIG8_LINES = (
     (2, "sigma_hat", r"$\hat\sigma$ (N)", {"lw": 0.8}),
 )
 _LEGEND_AT = ("lower right", "upper right", "upper right")
+#: Major ticks an axis of the figure draws at most (matplotlib's default locator: about 10).
+_TICKS = 10
 
 
 def envelope(t: np.ndarray, y: np.ndarray, buckets: int = BUCKETS) -> tuple[np.ndarray, np.ndarray]:
@@ -162,6 +164,9 @@ class Fig8:
         c.grid(True, alpha=0.3)
         c.text(0.005, 0.02, "(c) adaptive parameters", transform=c.transAxes, fontsize=9)
         fig.subplots_adjust(**_FIG8_MARGINS)
+        for ax in self.axes:  # created now rather than by the first draw, which waits for the data
+            ax.xaxis.get_major_ticks(_TICKS)
+            ax.yaxis.get_major_ticks(_TICKS)
 
     def curves(self, curves: Curves, controller: str, events: Sequence[tuple[float, str]]) -> None:
         for panel, name, label, style in _FIG8_LINES:
@@ -206,13 +211,15 @@ def run_report(result: RunResult, path: Path) -> Path:
 def warm_up() -> None:
     """Import matplotlib and pay its first-use costs (fonts, the mathtext parser) on a scratch figure.
 
-    What :mod:`sim.report_worker` does while the log is still being read; the texts drawn are the
-    labels of every controller, so that their layouts are cached for the real figure.
+    What :mod:`sim.report_worker` does while the log is still being read. The texts drawn are the
+    legends' labels, so that every font they use is loaded. (matplotlib caches text layouts per
+    renderer, so a figure of its own keeps none of them; drawing the empty Fig. 8 instead costs a
+    whole draw, 0.45 s, to save 0.08 s of the final one: measured, not kept.)
     """
     fig = _new_figure((2.0, 1.0))
-    texts = [*_LABELS.values(), *(label for _, _, label, _ in _FIG8_LINES), "0.5 time (s) −1"]
-    for i, text in enumerate(texts):
-        fig.text(0.01, i / len(texts), text, fontsize=8 + i % 3)
+    labels = {label.format(controller=_LABELS[c]) for c in _LABELS for _, _, label, _ in _FIG8_LINES}
+    for i, text in enumerate(sorted(labels)):
+        fig.text(0.01, i / len(labels), text, fontsize=8)
     fig.canvas.draw()
 
 
