@@ -9,14 +9,15 @@ trace), computes the metrics meanwhile, then sends the titles and the PNG's path
 draws, writes the file and answers. Measured in docs/logs.md.
 
 Linux forks the child (it starts with numpy and the parent's modules already imported); other
-systems spawn it. Where a child cannot be started, or there is one core only, or the child dies,
-the figure is drawn in the calling process instead: the same file, later.
+systems spawn it. Where no core is free for it (:func:`core_is_free`), a child cannot be started,
+or the child dies, the figure is drawn in the calling process instead: the same file, later.
 """
 
 from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import os
 import signal
 import sys
 import threading
@@ -98,6 +99,17 @@ def _answer(conn: Connection, message: tuple[Any, ...]) -> None:
         conn.send(message)
 
 
+def core_is_free(cores: int, load: float) -> bool:
+    """Whether a second process would run beside this one rather than take turns with it.
+
+    The child only pays on a core of its own: on a busy machine the two processes share the
+    cores the others leave and, competing for the caches, cost 0.5–0.7 s more CPU in all than
+    one process drawing after reading (docs/logs.md). Free: at least two cores, and a 1-minute
+    load average (this command included) below ``cores - 0.5``.
+    """
+    return cores >= 2 and load < cores - 0.5
+
+
 class ReportWorker:
     """``with ReportWorker.start() as w: ...; w.curves(...); w.finish(...)``: the Fig. 8 PNG of a report.
 
@@ -113,17 +125,24 @@ class ReportWorker:
         self._sending: threading.Thread | None = None
 
     @classmethod
-    def start(cls, *, cores: int | None = None, method: str | None = None) -> ReportWorker:
-        """A worker with a child process, or without one when ``cores`` (default: all available) is 1.
+    def start(cls, *, cores: int | None = None, load: float | None = None,
+              method: str | None = None) -> ReportWorker:
+        """A worker with a child process when a core is free for it (:func:`core_is_free`), else without.
 
-        ``method``: how the child is started (multiprocessing's start method; default fork on
-        Linux, spawn elsewhere).
+        ``cores``: the cores this process may use (default: all available); ``load``: the system's
+        load (default: its 1-minute load average); ``method``: how the child is started
+        (multiprocessing's start method; default fork on Linux, spawn elsewhere).
         """
         if cores is None:
             from autopilot.log.reader import available_cores
 
             cores = available_cores()
-        if cores < 2:
+        if load is None:
+            try:
+                load = os.getloadavg()[0]
+            except (AttributeError, OSError):  # pragma: no cover - no load average (Windows)
+                load = 0.0
+        if not core_is_free(cores, load):
             return cls()
         ctx = _context(method)
         ours, theirs = ctx.Pipe()

@@ -159,19 +159,21 @@ def test_a_run_logs_report_is_the_runs_own_figure_pixel_for_pixel(step_run: Path
     assert np.array_equal(_pixels(step_run / "report.png"), _pixels(tmp_path / "report.png"))
 
 
-def test_the_same_pixels_from_the_child_from_a_spawned_one_and_from_this_process(spikes: Path,
-                                                                                tmp_path: Path) -> None:
-    assert report_main([str(spikes), "--out", str(tmp_path / "forked")]) == 0
-    reference = _pixels(tmp_path / "forked" / "report.png")
+def test_the_same_pixels_from_a_forked_child_a_spawned_one_and_this_process(spikes: Path,
+                                                                             tmp_path: Path) -> None:
+    assert report_main([str(spikes), "--out", str(tmp_path / "command")]) == 0
+    reference = _pixels(tmp_path / "command" / "report.png")
     from sim.logtools import _metrics, _name, _rebuild, load
 
     run = load(spikes)
     rb = _rebuild(run)
     metrics = _metrics(run, rb)
-    cases = {"one core": {"cores": 1}, "spawned": {"cores": 2, "method": "spawn"}, "killed": {"cores": 2}}
+    cases = {"forked": {"cores": 2, "load": 0.0}, "spawned": {"cores": 2, "load": 0.0, "method": "spawn"},
+             "killed": {"cores": 2, "load": 0.0}, "one core": {"cores": 1, "load": 0.0},
+             "busy": {"cores": 2, "load": 2.0}}
     for label, kw in cases.items():
         with ReportWorker.start(**kw) as w:
-            assert (w.child is None) == (label == "one core")
+            assert (w.child is None) == (label in ("one core", "busy"))  # a core free for it, or none
             if label == "killed":  # the child dies before drawing: the figure is drawn here
                 assert w.child is not None
                 os.kill(w.child.pid, signal.SIGKILL)
@@ -182,6 +184,13 @@ def test_the_same_pixels_from_the_child_from_a_spawned_one_and_from_this_process
         assert multiprocessing.active_children() == []
 
 
+def test_a_child_only_where_a_core_is_free_for_it() -> None:
+    from sim.report_worker import core_is_free
+
+    assert core_is_free(2, 0.3) and core_is_free(8, 6.0)  # a quiet laptop, a busy workstation
+    assert not core_is_free(2, 1.6) and not core_is_free(1, 0.0)  # a shared 2-core box, one core
+
+
 def test_no_drawing_process_outlives_the_command(step_run: Path, tmp_path: Path,
                                                  capsys: pytest.CaptureFixture[str]) -> None:
     blocked = tmp_path / "out"
@@ -189,6 +198,15 @@ def test_no_drawing_process_outlives_the_command(step_run: Path, tmp_path: Path,
     assert report_main([str(step_run / "run.mcap"), "--out", str(blocked)]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "report.png" in err and "Traceback" not in err
+    assert multiprocessing.active_children() == []
+    from sim.logtools import _metrics, _rebuild, load
+
+    run = load(step_run / "run.mcap")
+    rb = _rebuild(run)
+    with ReportWorker.start(cores=2, load=0.0) as w:  # the same from the child, whatever the load now
+        w.curves(report.Curves.of(rb.trace), rb.controller, rb.events)
+        with pytest.raises(IsADirectoryError):
+            w.finish("step", _metrics(run, rb), blocked / "report.png")
     assert multiprocessing.active_children() == []
     assert report_main([str(tmp_path / "missing.mcap")]) == 2  # the child was started, then ended
     assert "no such file" in capsys.readouterr().err
