@@ -208,7 +208,7 @@ def test_no_drawing_process_outlives_the_command(step_run: Path, tmp_path: Path,
         with pytest.raises(IsADirectoryError):
             w.finish("step", _metrics(run, rb), blocked / "report.png")
     assert multiprocessing.active_children() == []
-    assert report_main([str(tmp_path / "missing.mcap")]) == 2  # the child was started, then ended
+    assert report_main([str(tmp_path / "missing.mcap")]) == 2  # (a child, if one was started, ended)
     assert "no such file" in capsys.readouterr().err
     assert multiprocessing.active_children() == []
 
