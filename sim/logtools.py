@@ -6,9 +6,9 @@
 The report rebuilds the run's trace (the fields of a :class:`sim.runner.Trace`) from the log and
 hands it to the simulator's own :func:`sim.metrics.compute` and Fig. 8 figure (:class:`sim.report.Fig8`),
 so a report of a ``rov-sim run`` log is that run's report (the metrics equal its ``metrics.json``,
-``wall_s`` aside, and the PNG its ``report.png``, pixel for pixel). The figure is drawn by a
-process started before the log is read (:mod:`sim.report_worker`), which imports matplotlib
-meanwhile; the simulator and the controller (scipy) are not imported at all.
+``wall_s`` aside, and the PNG its ``report.png``, pixel for pixel). Where a core is free, the
+figure is drawn by a process started before the log is read (:mod:`sim.report_worker`), which
+imports matplotlib meanwhile; the simulator and the controller (scipy) are not imported at all.
 From the log: time, reference and its rate, measured depth, volts, θ̂, σ̂, u_a, u_m, u_PID
 (``/controller/tick``); true depth and thruster forces (``/sitl/truth``); the trajectory
 (``/mission``, starting at the first tick's reference); the disturbance times (the simulator's
@@ -239,7 +239,7 @@ def report_main(argv: Sequence[str] | None = None) -> int:
     """``rov-sim report LOG.mcap [--out DIR]``: metrics.json and report.png of a logged run.
 
     The figure is drawn by a :class:`sim.report_worker.ReportWorker`, started before the log is
-    read so that matplotlib is imported on another core meanwhile.
+    read so that matplotlib is imported on another core meanwhile (where one is free).
     """
     p = _Parser(prog="rov-sim report", description="Metrics and figures of a run, from its MCAP log.")
     p.add_argument("log", type=Path, metavar="LOG.mcap")
