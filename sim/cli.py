@@ -117,11 +117,14 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    command = argv is None  # the `rov-sim` process itself, not a caller in Python
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ("report", "export"):
         from sim import logtools
 
-        return (logtools.report_main if argv[0] == "report" else logtools.export_main)(argv[1:])
+        if argv[0] == "report":
+            return logtools.report_main(argv[1:], command=command)
+        return logtools.export_main(argv[1:])
     try:
         args = _parser().parse_args(argv)
         from sim import analysis_cli

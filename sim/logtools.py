@@ -235,12 +235,15 @@ def result_from_log(run: Run) -> LogReport:
 
 # --- rov-sim report -----------------------------------------------------------------------------
 
-def report_main(argv: Sequence[str] | None = None) -> int:
+def report_main(argv: Sequence[str] | None = None, *, command: bool = False) -> int:
     """``rov-sim report LOG.mcap [--out DIR]``: metrics.json and report.png of a logged run.
 
     The figure is drawn by a :class:`sim.report_worker.ReportWorker`, started before the log is
     read so that matplotlib is imported on another core meanwhile (where one is free).
+    ``command``: this process is the command itself (``argv`` None, or ``rov-sim``'s own), so
+    that a figure drawn here may import matplotlib as lean as the drawing process does.
     """
+    command = command or argv is None
     p = _Parser(prog="rov-sim report", description="Metrics and figures of a run, from its MCAP log.")
     p.add_argument("log", type=Path, metavar="LOG.mcap")
     p.add_argument("--out", type=Path, metavar="DIR",
@@ -250,7 +253,7 @@ def report_main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         print(f"rov-sim report: error: {exc}", file=sys.stderr)
         return 2
-    with ReportWorker.start() as painter:
+    with ReportWorker.start(lean=command) as painter:
         return _report(args.log, args.out, painter)
 
 

@@ -41,13 +41,14 @@ def _context(method: str | None = None) -> Any:
 
 
 def _lean_matplotlib() -> None:
-    """Import matplotlib without the keyword documentation of every artist's ``set()``.
+    """Import matplotlib without the keyword documentation of every artist's ``set()`` (a process that only draws).
 
     matplotlib builds it at import, for ``help()``: for each of its ~100 Artist classes it
     inspects every setter and formats a table (``matplotlib.artist.kwdoc``), 30–40 % of the
     import (0.3 s here). A drawing process has no use for it; only its docstrings differ (``set()``
     still takes every property). Done where the internals are as expected (matplotlib 3.x), and
-    only in the child: a process that imports matplotlib for anything else gets it untouched.
+    only in the child or the ``rov-sim report`` process itself: a program that imports matplotlib
+    for anything else, or calls the report from Python, gets it untouched.
     tests/sim/test_report.py checks that the child's PNG equals, pixel for pixel, one drawn here.
     """
     if "matplotlib.artist" in sys.modules:  # (imported already: too late, and not ours to change)
@@ -117,21 +118,24 @@ class ReportWorker:
     None): the figure is then drawn here, in :meth:`finish`.
     """
 
-    def __init__(self, child: Any = None, conn: Connection | None = None) -> None:
+    def __init__(self, child: Any = None, conn: Connection | None = None, *, lean: bool = False) -> None:
         self.child = child
+        self._lean = lean
         self._conn = conn
         self._curves: tuple[Curves, str, list[tuple[float, str]]] | None = None
         self._answered = False
         self._sending: threading.Thread | None = None
 
     @classmethod
-    def start(cls, *, cores: int | None = None, load: float | None = None,
-              method: str | None = None) -> ReportWorker:
+    def start(cls, *, cores: int | None = None, load: float | None = None, method: str | None = None,
+              lean: bool = False) -> ReportWorker:
         """A worker with a child process when a core is free for it (:func:`core_is_free`), else without.
 
         ``cores``: the cores this process may use (default: all available); ``load``: the system's
         load (default: its 1-minute load average); ``method``: how the child is started
-        (multiprocessing's start method; default fork on Linux, spawn elsewhere).
+        (multiprocessing's start method; default fork on Linux, spawn elsewhere); ``lean``: this
+        process draws nothing else, so a figure drawn here (no child) may import matplotlib as the
+        child does (:func:`_lean_matplotlib`).
         """
         if cores is None:
             from autopilot.log.reader import available_cores
@@ -143,7 +147,7 @@ class ReportWorker:
             except (AttributeError, OSError):  # pragma: no cover - no load average (Windows)
                 load = 0.0
         if not core_is_free(cores, load):
-            return cls()
+            return cls(lean=lean)
         ctx = _context(method)
         ours, theirs = ctx.Pipe()
         forked = ctx.get_start_method() == "fork"
@@ -154,9 +158,9 @@ class ReportWorker:
         except OSError:  # no process to be had (limits): draw here
             ours.close()
             theirs.close()
-            return cls()
+            return cls(lean=lean)
         theirs.close()
-        return cls(child, ours)
+        return cls(child, ours, lean=lean)
 
     def curves(self, curves: Curves, controller: str, events: Sequence[tuple[float, str]]) -> None:
         """The lines to draw; the child starts on them at once."""
@@ -185,6 +189,8 @@ class ReportWorker:
                 raise OSError(answer[1], answer[2], answer[3])
             # Anything else (the child died, hung, or failed otherwise): drawn here, where a
             # failure that is not the child's own shows with its traceback.
+        if self._lean:
+            _lean_matplotlib()
         from sim import report  # the same figure, drawn here
 
         curves, controller, events = self._curves
