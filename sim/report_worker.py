@@ -203,6 +203,9 @@ class ReportWorker:
         assert self._conn is not None
         if self._sending is not None:
             self._sending.join(DRAW_TIMEOUT_S)
+            if self._sending.is_alive():  # the child reads nothing: give up on it (no second writer)
+                self._stop()
+                return None
         try:
             self._conn.send(message)
             if self._conn.poll(DRAW_TIMEOUT_S):
@@ -215,22 +218,20 @@ class ReportWorker:
         return None
 
     def _stop(self) -> None:
-        if self.child is not None and self.child.is_alive():
-            self.child.terminate()  # (first: a sending thread blocked on the pipe then fails and ends)
-        if self._sending is not None:
-            self._sending.join(5.0)
+        if self.child is not None:
+            if self.child.is_alive():
+                self.child.terminate()
+                self.child.join(2.0)
+            if self.child.is_alive():  # stopped, or deaf to SIGTERM
+                self.child.kill()
+            self.child.join()
+            self.child = None
+        if self._sending is not None:  # (the child's end is closed now: a blocked send fails and ends)
+            self._sending.join(2.0)
             self._sending = None
         if self._conn is not None:
             self._conn.close()
             self._conn = None
-        if self.child is not None:
-            if self.child.is_alive():
-                self.child.terminate()
-            self.child.join(5.0)
-            if self.child.is_alive():  # pragma: no cover - a child that ignores SIGTERM
-                self.child.kill()
-                self.child.join()
-            self.child = None
 
     def close(self) -> None:
         """End the child (at once if it has not finished): nothing of it is left running."""

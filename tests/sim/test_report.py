@@ -184,6 +184,25 @@ def test_the_same_pixels_from_a_forked_child_a_spawned_one_and_this_process(spik
         assert multiprocessing.active_children() == []
 
 
+def test_a_stalled_child_does_not_wedge_the_report(spikes: Path, tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    import sim.report_worker
+
+    monkeypatch.setattr(sim.report_worker, "DRAW_TIMEOUT_S", 0.5)
+    from sim.logtools import _metrics, _name, _rebuild, load
+
+    run = load(spikes)
+    rb = _rebuild(run)
+    with ReportWorker.start(cores=2, load=0.0) as w:
+        assert w.child is not None
+        os.kill(w.child.pid, signal.SIGSTOP)  # alive, reading nothing, answering nothing
+        w.curves(report.Curves.of(rb.trace), rb.controller, rb.events)
+        png = w.finish(_name(run), _metrics(run, rb), tmp_path / "report.png")  # drawn here instead
+        assert w.child is None
+    assert _pixels(png).shape == (990, 1100, 3)
+    assert multiprocessing.active_children() == []
+
+
 def test_a_child_only_where_a_core_is_free_for_it() -> None:
     from sim.report_worker import core_is_free
 
