@@ -16,7 +16,8 @@ each pair measured in the same run (the machine is shared, so the ratios are wha
    random positions (time until the batch of the new position is posted), before and after the
    background read of the whole run has finished, and how long that read took;
 4. ``rov-autopilot replay`` (bit-exact check) and ``rov-sim report`` of the one-hour log, as
-   commands, vs ``load_run`` in a fresh process (ratio).
+   commands, vs ``load_run`` in a fresh process (ratio); with ``--report-baseline SRC``, also the
+   report of another source tree (e.g. the commit before a change) in the same rounds.
 
 ``--quick`` uses a 600 s log instead of the hour.
 """
