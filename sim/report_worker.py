@@ -100,15 +100,40 @@ def _answer(conn: Connection, message: tuple[Any, ...]) -> None:
         conn.send(message)
 
 
-def core_is_free(cores: int, load: float) -> bool:
+def core_is_free(cores: int, others: float) -> bool:
     """Whether a second process would run beside this one rather than take turns with it.
 
     The child only pays on a core of its own: on a busy machine the two processes share the
     cores the others leave and, competing for the caches, cost 0.5–0.7 s more CPU in all than
-    one process drawing after reading (docs/logs.md). Free: at least two cores, and a 1-minute
-    load average (this command included) below ``cores - 0.5``.
+    one process drawing after reading (docs/logs.md). ``others``: how many processes run beside
+    this one (:func:`others_running`). Free: at least two cores, and more than one and a half
+    of them left by the others.
     """
-    return cores >= 2 and load < cores - 0.5
+    return cores >= 2 and others < cores - 1.5
+
+
+def others_running() -> float:
+    """Processes running beside this one: the larger of now and the last minute's average.
+
+    Now: Linux's ``procs_running`` (/proc/stat, this process included); the average: the 1-minute
+    load average (the commands run just before, as a benchmark's, included: it lags). Either alone
+    misjudged the shared machine: the average says "free" a minute after the others started, a
+    snapshot misses a process that has just blocked for a moment.
+    """
+    now = 0.0
+    try:
+        with open("/proc/stat", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("procs_running "):
+                    now = float(line.split()[1]) - 1.0
+                    break
+    except OSError:  # not Linux
+        pass
+    try:
+        average = os.getloadavg()[0] - 1.0
+    except (AttributeError, OSError):  # pragma: no cover - no load average (Windows)
+        average = 0.0
+    return max(now, average, 0.0)
 
 
 class ReportWorker:
@@ -127,12 +152,12 @@ class ReportWorker:
         self._sending: threading.Thread | None = None
 
     @classmethod
-    def start(cls, *, cores: int | None = None, load: float | None = None, method: str | None = None,
+    def start(cls, *, cores: int | None = None, others: float | None = None, method: str | None = None,
               lean: bool = False) -> ReportWorker:
         """A worker with a child process when a core is free for it (:func:`core_is_free`), else without.
 
-        ``cores``: the cores this process may use (default: all available); ``load``: the system's
-        load (default: its 1-minute load average); ``method``: how the child is started
+        ``cores``: the cores this process may use (default: all available); ``others``: processes
+        running beside this one (default: :func:`others_running`); ``method``: how the child is started
         (multiprocessing's start method; default fork on Linux, spawn elsewhere); ``lean``: this
         process draws nothing else, so a figure drawn here (no child) may import matplotlib as the
         child does (:func:`_lean_matplotlib`).
@@ -141,12 +166,9 @@ class ReportWorker:
             from autopilot.log.reader import available_cores
 
             cores = available_cores()
-        if load is None:
-            try:
-                load = os.getloadavg()[0]
-            except (AttributeError, OSError):  # pragma: no cover - no load average (Windows)
-                load = 0.0
-        if not core_is_free(cores, load):
+        if others is None:
+            others = others_running()
+        if not core_is_free(cores, others):
             return cls(lean=lean)
         ctx = _context(method)
         ours, theirs = ctx.Pipe()

@@ -168,9 +168,9 @@ def test_the_same_pixels_from_a_forked_child_a_spawned_one_and_this_process(spik
     run = load(spikes)
     rb = _rebuild(run)
     metrics = _metrics(run, rb)
-    cases = {"forked": {"cores": 2, "load": 0.0}, "spawned": {"cores": 2, "load": 0.0, "method": "spawn"},
-             "killed": {"cores": 2, "load": 0.0}, "one core": {"cores": 1, "load": 0.0},
-             "busy": {"cores": 2, "load": 2.0}}
+    cases = {"forked": {"cores": 2, "others": 0.0}, "spawned": {"cores": 2, "others": 0.0, "method": "spawn"},
+             "killed": {"cores": 2, "others": 0.0}, "one core": {"cores": 1, "others": 0.0},
+             "busy": {"cores": 2, "others": 1.0}}
     for label, kw in cases.items():
         with ReportWorker.start(**kw) as w:
             assert (w.child is None) == (label in ("one core", "busy"))  # a core free for it, or none
@@ -193,7 +193,7 @@ def test_a_stalled_child_does_not_wedge_the_report(spikes: Path, tmp_path: Path,
 
     run = load(spikes)
     rb = _rebuild(run)
-    with ReportWorker.start(cores=2, load=0.0) as w:
+    with ReportWorker.start(cores=2, others=0.0) as w:
         assert w.child is not None
         os.kill(w.child.pid, signal.SIGSTOP)  # alive, reading nothing, answering nothing
         w.curves(report.Curves.of(rb.trace), rb.controller, rb.events)
@@ -204,10 +204,11 @@ def test_a_stalled_child_does_not_wedge_the_report(spikes: Path, tmp_path: Path,
 
 
 def test_a_child_only_where_a_core_is_free_for_it() -> None:
-    from sim.report_worker import core_is_free
+    from sim.report_worker import core_is_free, others_running
 
-    assert core_is_free(2, 0.3) and core_is_free(8, 6.0)  # a quiet laptop, a busy workstation
-    assert not core_is_free(2, 1.6) and not core_is_free(1, 0.0)  # a shared 2-core box, one core
+    assert core_is_free(2, 0.0) and core_is_free(8, 5.0)  # a quiet laptop, a busy workstation
+    assert not core_is_free(2, 1.0) and not core_is_free(2, 0.6) and not core_is_free(1, 0.0)
+    assert others_running() >= 0.0
 
 
 def test_no_drawing_process_outlives_the_command(step_run: Path, tmp_path: Path,
@@ -222,7 +223,7 @@ def test_no_drawing_process_outlives_the_command(step_run: Path, tmp_path: Path,
 
     run = load(step_run / "run.mcap")
     rb = _rebuild(run)
-    with ReportWorker.start(cores=2, load=0.0) as w:  # the same from the child, whatever the load now
+    with ReportWorker.start(cores=2, others=0.0) as w:  # the same from the child, whatever the load now
         w.curves(report.Curves.of(rb.trace), rb.controller, rb.events)
         with pytest.raises(IsADirectoryError):
             w.finish("step", _metrics(run, rb), blocked / "report.png")
