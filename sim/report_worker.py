@@ -1,0 +1,269 @@
+"""The process that draws ``rov-sim report``'s figure while the log is being read.
+
+Importing matplotlib and its first drawing (fonts, the mathtext parser) cost about 1.2 s, as
+much as reading an hour of log; one process would do them one after the other. :class:`ReportWorker`
+starts a child process first thing; it imports matplotlib, warms it up and lays out the empty
+Fig. 8 axes (:class:`sim.report.Fig8`) on the second core while the parent reads the log. The
+parent sends the thinned curves as soon as it has them (a few thousand points a line, not the
+trace), computes the metrics meanwhile, then sends the titles and the PNG's path; the child
+draws, writes the file and answers. Measured in docs/logs.md.
+
+Linux forks the child (it starts with numpy and the parent's modules already imported); other
+systems spawn it. Where no core is free for it (:func:`core_is_free`), a child cannot be started,
+or the child dies, the figure is drawn in the calling process instead: the same file, later.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import traceback
+from collections.abc import Mapping, Sequence
+from multiprocessing.connection import Connection
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from sim.report import Curves
+
+#: How long the parent waits for the child to draw and write the PNG once it has everything.
+DRAW_TIMEOUT_S = 120.0
+
+
+def _context(method: str | None = None) -> Any:
+    if method is None:
+        method = "fork" if sys.platform.startswith("linux") else "spawn"
+    return multiprocessing.get_context(method)
+
+
+def _lean_matplotlib() -> None:
+    """Import matplotlib without the keyword documentation of every artist's ``set()`` (a process that only draws).
+
+    matplotlib builds it at import, for ``help()``: for each of its ~100 Artist classes it
+    inspects every setter and formats a table (``matplotlib.artist.kwdoc``), 30–40 % of the
+    import (0.3 s here). A drawing process has no use for it; only its docstrings differ (``set()``
+    still takes every property). Done where the internals are as expected (matplotlib 3.x), and
+    only in the child or the ``rov-sim report`` process itself: a program that imports matplotlib
+    for anything else, or calls the report from Python, gets it untouched.
+    tests/sim/test_report.py checks that the child's PNG equals, pixel for pixel, one drawn here.
+    """
+    if "matplotlib.artist" in sys.modules:  # (imported already: too late, and not ours to change)
+        return
+    try:
+        import matplotlib.artist as artist
+    except ImportError:  # pragma: no cover - matplotlib is a dependency
+        return
+    if callable(getattr(artist, "kwdoc", None)) and \
+            hasattr(artist.Artist, "_update_set_signature_and_docstring"):
+        artist.kwdoc = _no_kwdoc
+        artist.Artist._update_set_signature_and_docstring = classmethod(lambda cls: None)
+
+
+def _no_kwdoc(artist: Any) -> str:
+    return ""
+
+
+def _serve(conn: Connection, parent_end: Connection | None) -> None:
+    """The child: warm matplotlib up, lay out the axes, then draw what the parent sends."""
+    if parent_end is not None:
+        parent_end.close()  # (forked: so that the parent's exit is seen as end of file)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # ^C is the parent's to handle; it ends this process
+    try:
+        _lean_matplotlib()
+        from sim import report
+
+        report.warm_up()
+        fig = report.Fig8()
+        curves, controller, events = conn.recv()
+        fig.curves(curves, controller, events)
+        name, metrics, path = conn.recv()
+        fig.titles(name, controller, metrics)
+        fig.save(Path(path))
+    except EOFError:  # the parent gave up (bad input, interrupted): nothing to draw
+        return
+    except OSError as exc:
+        _answer(conn, ("oserror", exc.errno, exc.strerror or str(exc), exc.filename))
+    except BaseException:
+        _answer(conn, ("error", traceback.format_exc()))
+    else:
+        _answer(conn, ("done",))
+    finally:
+        conn.close()
+
+
+def _answer(conn: Connection, message: tuple[Any, ...]) -> None:
+    with contextlib.suppress(OSError):  # (the parent is gone: no one to tell)
+        conn.send(message)
+
+
+def core_is_free(cores: int, others: float) -> bool:
+    """Whether a second process would run beside this one rather than take turns with it.
+
+    The child only pays on a core of its own: on a busy machine the two processes share the
+    cores the others leave and, competing for the caches, cost 0.5–0.7 s more CPU in all than
+    one process drawing after reading (docs/logs.md). ``others``: how many processes run beside
+    this one (:func:`others_running`). Free: at least two cores, and more than one and a half
+    of them left by the others.
+    """
+    return cores >= 2 and others < cores - 1.5
+
+
+def others_running() -> float:
+    """Processes running beside this one: the larger of now and the last minute's average.
+
+    Now: Linux's ``procs_running`` (/proc/stat, this process included); the average: the 1-minute
+    load average (the commands run just before, as a benchmark's, included: it lags). Either alone
+    misjudged the shared machine: the average says "free" a minute after the others started, a
+    snapshot misses a process that has just blocked for a moment.
+    """
+    now = 0.0
+    try:
+        with open("/proc/stat", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("procs_running "):
+                    now = float(line.split()[1]) - 1.0
+                    break
+    except OSError:  # not Linux
+        pass
+    try:
+        average = os.getloadavg()[0] - 1.0
+    except (AttributeError, OSError):  # pragma: no cover - no load average (Windows)
+        average = 0.0
+    return max(now, average, 0.0)
+
+
+class ReportWorker:
+    """``with ReportWorker.start() as w: ...; w.curves(...); w.finish(...)``: the Fig. 8 PNG of a report.
+
+    :meth:`curves` and :meth:`finish` also work when no child could be started (``w.child`` is
+    None): the figure is then drawn here, in :meth:`finish`.
+    """
+
+    def __init__(self, child: Any = None, conn: Connection | None = None, *, lean: bool = False) -> None:
+        self.child = child
+        self._lean = lean
+        self._conn = conn
+        self._curves: tuple[Curves, str, list[tuple[float, str]]] | None = None
+        self._answered = False
+        self._sending: threading.Thread | None = None
+
+    @classmethod
+    def start(cls, *, cores: int | None = None, others: float | None = None, method: str | None = None,
+              lean: bool = False) -> ReportWorker:
+        """A worker with a child process when a core is free for it (:func:`core_is_free`), else without.
+
+        ``cores``: the cores this process may use (default: all available); ``others``: processes
+        running beside this one (default: :func:`others_running`); ``method``: how the child is started
+        (multiprocessing's start method; default fork on Linux, spawn elsewhere); ``lean``: this
+        process draws nothing else, so a figure drawn here (no child) may import matplotlib as the
+        child does (:func:`_lean_matplotlib`).
+        """
+        if cores is None:
+            from autopilot.log.reader import available_cores
+
+            cores = available_cores()
+        if others is None:
+            others = others_running()
+        if not core_is_free(cores, others):
+            return cls(lean=lean)
+        ctx = _context(method)
+        ours, theirs = ctx.Pipe()
+        forked = ctx.get_start_method() == "fork"
+        child = ctx.Process(target=_serve, args=(theirs, ours if forked else None), daemon=True,
+                            name="rov-sim report: drawing")
+        try:
+            child.start()
+        except OSError:  # no process to be had (limits): draw here
+            ours.close()
+            theirs.close()
+            return cls(lean=lean)
+        theirs.close()
+        return cls(child, ours, lean=lean)
+
+    def curves(self, curves: Curves, controller: str, events: Sequence[tuple[float, str]]) -> None:
+        """The lines to draw; the child starts on them at once."""
+        self._curves = (curves, controller, list(events))
+        if self._conn is not None:
+            # Sent from a thread: the pipe holds 64 kB and the child reads only once matplotlib
+            # is ready, and the caller has the metrics to compute meanwhile.
+            self._sending = threading.Thread(target=self._send, args=(self._conn, self._curves), daemon=True,
+                                             name="rov-sim report: curves")
+            self._sending.start()
+
+    @staticmethod
+    def _send(conn: Connection, message: tuple[Any, ...]) -> None:
+        with contextlib.suppress(OSError):  # (the child is gone: finish() sees it and draws here)
+            conn.send(message)
+
+    def finish(self, name: str, metrics: Mapping[str, Any], path: Path) -> Path:
+        """The titles and the file: returns ``path`` once written; raises OSError if it cannot be."""
+        if self._curves is None:
+            raise RuntimeError("curves() first")
+        if self._conn is not None:
+            answer = self._ask((name, dict(metrics), str(path)))
+            if answer is not None and answer[0] == "done":
+                return path
+            if answer is not None and answer[0] == "oserror":
+                raise OSError(answer[1], answer[2], answer[3])
+            # Anything else (the child died, hung, or failed otherwise): drawn here, where a
+            # failure that is not the child's own shows with its traceback.
+        if self._lean:
+            _lean_matplotlib()
+        from sim import report  # the same figure, drawn here
+
+        curves, controller, events = self._curves
+        fig = report.Fig8()
+        fig.curves(curves, controller, events)
+        fig.titles(name, controller, metrics)
+        return fig.save(path)
+
+    def _ask(self, message: tuple[Any, ...]) -> tuple[Any, ...] | None:
+        assert self._conn is not None
+        if self._sending is not None:
+            self._sending.join(DRAW_TIMEOUT_S)
+            if self._sending.is_alive():  # the child reads nothing: give up on it (no second writer)
+                self._stop()
+                return None
+        try:
+            self._conn.send(message)
+            if self._conn.poll(DRAW_TIMEOUT_S):
+                answer: tuple[Any, ...] = self._conn.recv()
+                self._answered = True
+                return answer
+        except (OSError, EOFError):
+            pass
+        self._stop()
+        return None
+
+    def _stop(self) -> None:
+        if self.child is not None:
+            if self.child.is_alive():
+                self.child.terminate()
+                self.child.join(2.0)
+            if self.child.is_alive():  # stopped, or deaf to SIGTERM
+                self.child.kill()
+            self.child.join()
+            self.child = None
+        if self._sending is not None:  # (the child's end is closed now: a blocked send fails and ends)
+            self._sending.join(2.0)
+            self._sending = None
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+
+    def close(self) -> None:
+        """End the child (at once if it has not finished): nothing of it is left running."""
+        if self.child is not None and self._answered:
+            self.child.join(5.0)  # it has answered: it is exiting on its own
+        self._stop()
+
+    def __enter__(self) -> ReportWorker:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
