@@ -50,18 +50,12 @@ import numpy as np
 
 from autopilot import tickcheck
 from autopilot.core.controller import ControlInputs, DepthController
-from autopilot.log.index import LogIndex, read_index
+from autopilot.log.index import LogIndex
 from autopilot.log.progress import Progress, TerminalProgress
-from autopilot.log.reader import (
-    PARALLEL_MIN_BYTES,
-    NotMcapError,
-    Run,
-    TopicData,
-    available_cores,
-    check_file,
-    iter_batches,
-    load_indexed,
-)
+from autopilot.log.reader import PARALLEL_MIN_BYTES, Run, TopicData, available_cores, iter_batches
+from autopilot.opening import UsageError, load
+from autopilot.opening import index_of as _index
+from autopilot.opening import load_indexed as _load_indexed
 from autopilot.tickcheck import RESTORED_FIELDS, same_bits
 from autopilot.vocabulary import params as vocab
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_MISSION, TOPIC_PARAMS, TOPIC_TICK, TOPICS
@@ -547,10 +541,6 @@ def _logs_state(index: LogIndex) -> bool:
 
 # --- command line ------------------------------------------------------------------------------
 
-class UsageError(Exception):
-    """Bad arguments or input: one line on stderr, exit status 2."""
-
-
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(message)
@@ -595,34 +585,6 @@ def parse_overrides(items: Sequence[str], base: Mapping[str, float], *,
     for err in vocab.validate_set(merged):
         raise UsageError(f"--set {err}")
     return out
-
-
-def _index(path: Path) -> LogIndex:
-    """The file's index, with the failures a user can cause turned into :class:`UsageError`."""
-    try:
-        check_file(path)
-        return read_index(path)
-    except FileNotFoundError:
-        raise UsageError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise UsageError(f"{path}: is a directory, not a log") from None
-    except NotMcapError as exc:
-        raise UsageError(str(exc)) from None
-    except OSError as exc:
-        raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
-
-
-def _load_indexed(path: Path, index: LogIndex, topics: Sequence[str] | None,
-                  progress: Progress | None = None) -> Run:
-    try:
-        return load_indexed(path, index, topics, progress=progress)
-    except OSError as exc:
-        raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
-
-
-def load(path: Path, topics: Sequence[str] | None = None, progress: Progress | None = None) -> Run:
-    """``load_run`` with the failures a user can cause turned into :class:`UsageError`."""
-    return _load_indexed(path, _index(path), topics, progress)
 
 
 def _num(x: float) -> str:

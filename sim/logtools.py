@@ -40,6 +40,7 @@ import numpy as np
 
 from autopilot.core.allocation import Allocation
 from autopilot.core.trajectory import Trajectory
+from autopilot.opening import UsageError, load
 from autopilot.vocabulary.params import defaults
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_MISSION, TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
 from sim import metrics as metrics_mod
@@ -49,7 +50,6 @@ from sim.scenario import CONTROLLERS, Scenario
 
 if TYPE_CHECKING:
     from autopilot.log import Run
-    from autopilot.log.progress import Progress
     from sim.runner import RunResult
 
 # autopilot.log (0.2 s of imports) is imported where it is used: `rov-sim report` starts its
@@ -62,39 +62,9 @@ _CONTROLLER_NAMES = {v: k for k, v in CONTROLLERS.items()}
 REPORT_TOPICS = (TOPIC_TICK, TOPIC_TRUTH, TOPIC_PARAMS, TOPIC_MISSION, TOPIC_LOG)
 
 
-class UsageError(Exception):
-    """Bad arguments or input: one line on stderr, exit status 2.
-
-    The same failures as :class:`autopilot.replay.UsageError`, which is not imported here: that
-    module brings the controller and scipy (0.3–0.5 s) that a report or an export does not use.
-    """
-
-
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(message)
-
-
-def load(path: Path, topics: Sequence[str] | None = None, progress: Progress | None = None) -> Run:
-    """``load_run`` with the failures a user can cause turned into :class:`UsageError`."""
-    from autopilot.log import NotMcapError
-    from autopilot.log.reader import check_file, load_indexed, read_index
-
-    try:
-        check_file(path)
-        index = read_index(path)
-    except FileNotFoundError:
-        raise UsageError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise UsageError(f"{path}: is a directory, not a log") from None
-    except NotMcapError as exc:
-        raise UsageError(str(exc)) from None
-    except OSError as exc:
-        raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    try:
-        return load_indexed(path, index, topics, progress=progress)
-    except OSError as exc:
-        raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
 
 
 @dataclass
