@@ -149,7 +149,7 @@ class Replay:
         if not bad.any():
             return None
         i = int(np.argmax(bad))
-        names = [name for name in self.fields if per_field[name][i]]
+        names = [name for name, differs in per_field.items() if differs[i]]
         return Mismatch(i, int(self.ticks[i]), float(self.t_sim[i]), names[0],
                         float(self.logged[names[0]][i]), float(self.replayed[names[0]][i]), tuple(names[1:]))
 
@@ -283,10 +283,8 @@ class _Replayer:
                               "replay needs every tick")
         self.last_tick = int(counters[-1])
         if self.ctl is None:
-            if all(f in ticks for f in STATE_FIELDS):
-                self.fields = COMPARED_FIELDS + STATE_FIELDS
-            else:
-                self.batch = False
+            self.fields = _fields_of(ticks)
+            self.batch = self.batch and self.fields != COMPARED_FIELDS  # (no state logged: stepped)
             self.ctl = self._start(int(ticks["params_version"][0]), float(ticks["dt"][0]))
         cols = {f: ticks[f] for f in (*INPUT_FIELDS, *self.fields)}
         # Numbers of the schema's types only; anything else is stepped, which names the bad record.

@@ -167,12 +167,10 @@ class DepthController:
         """
         if dt is not None and dt != self._dt:
             self._rebuild(dt)
-        s, l1 = state, self.l1
-        self.observer.z, self.observer.w, self.observer.started = s.z_obs, s.w_obs, True
-        l1.z_hat, l1.w_hat, l1.theta, l1.sigma, l1.u_a = s.z_hat, s.w_hat, s.theta_hat, s.sigma_hat, s.u_a
-        l1.v_prev = s.force - s.u_m
-        l1.eta_l = s.theta_hat * self.ops.maximum(abs(s.z_obs), abs(s.w_obs)) + s.sigma_hat  # as update left it
-        l1.initialized, l1._fresh = True, False
+        s = state
+        self.observer.resume(s.z_obs, s.w_obs)
+        self.l1.resume(s.z_hat, s.w_hat, s.theta_hat, s.sigma_hat, s.u_a, s.force - s.u_m,
+                       self.ops.maximum(abs(s.z_obs), abs(s.w_obs)))
         self.pid.integral, self.pid.d_filt = s.pid_integral, s.pid_d_filt
         self._bump, self._last_force, self._retuned = s.xfer_bump, s.force_cmd, False
 
@@ -184,4 +182,4 @@ class DepthController:
     def started(self) -> bool:
         """The estimators have started (a valid depth was seen): from here on :meth:`restore` can stand
         for the state between two ticks."""
-        return bool(self.observer.started and self.l1.initialized and not self.l1._fresh)
+        return bool(self.observer.started and self.l1.started)

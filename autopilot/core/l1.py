@@ -194,6 +194,17 @@ class L1Adaptive:
         self.initialized = True
         self._fresh = True
 
+    def resume(self, z_hat: Any, w_hat: Any, theta: Any, sigma: Any, u_a: Any, v_prev: Any, n: Any) -> None:
+        """Continue after a tick that left these values (``n`` = its ‖η‖∞): the predictor has started."""
+        self.z_hat, self.w_hat, self.theta, self.sigma, self.u_a, self.v_prev = z_hat, w_hat, theta, sigma, u_a, v_prev
+        self.eta_l = theta * n + sigma  # as update left it
+        self.initialized, self._fresh = True, False
+
+    @property
+    def started(self) -> bool:
+        """The predictor has been placed on a measurement and has stepped since."""
+        return self.initialized and not self._fresh
+
     def update(self, z: Any, w: Any, r: Any) -> Any:
         """One tick: adapt on the measured state η = (z, w), then return u_a for reference r (eq. 13)."""
         d, des = self.disc, self.design

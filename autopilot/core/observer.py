@@ -28,6 +28,10 @@ class AlphaBetaObserver:
         self.w = z * 0.0
         self.started = False
 
+    def resume(self, z: Any, w: Any) -> None:
+        """Continue from these estimates (a started observer's)."""
+        self.z, self.w, self.started = z, w, True
+
     def update(self, y: Any, dt: float) -> tuple[Any, Any]:
         ops = self.ops
         valid = ops.isfinite(y)

@@ -321,6 +321,7 @@ def _decode_group(fd: int, infos: Sequence[ChunkInfo], specs: dict[int, tuple[st
         _decode_located(joined, {cid: (t, o) for cid, (t, o, _l) in merged.items()}, specs, start, end, result,
                         cdr_defs, infos[0].offset, {cid: lim for cid, (_t, _o, lim) in merged.items()})
     except ChunkError:  # (nothing of the group is in result yet)
+        result.uncompressed -= len(joined)  # (counted again by decode_chunk)
         for info in good:  # one by one: the damaged chunk is named and skipped, the others kept
             try:
                 decode_chunk(fd, info, specs, start, end, result, cdr_defs)
