@@ -20,10 +20,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from autopilot.log import RunLogger, load_run
-from autopilot.log.reader import Run, TopicData
+from autopilot.log.reader import Run, TopicData, iter_batches
 from autopilot.mavlink.intake import FrameIntake
 from autopilot.mavlink.wire import Encoder, mav
-from autopilot.replay import COMPARED_FIELDS, STATE_FIELDS, ReplayError, main, replay, same_bits
+from autopilot.replay import COMPARED_FIELDS, STATE_FIELDS, ReplayError, main, replay, replay_file, same_bits
 from autopilot.vehicle.arming import MarginCheck
 from autopilot.vehicle.sitl_adapter import SitlAdapter
 from autopilot.vehicle.vehicle import Vehicle
@@ -388,3 +388,14 @@ def test_hostile_values_in_any_tick_field_give_the_same_verdict_checked_or_stepp
     else:
         assert not isinstance(checked, ReplayError), checked
         _same_replay(checked, stepped)
+
+
+def test_a_what_ifs_baseline_is_checked_piece_by_piece_as_stepping_would(sim_log: Path) -> None:
+    """With ``--set`` the ticks stream in pieces; the baseline carries the logged state across them."""
+    pieces = sum(1 for piece in iter_batches(sim_log, (TOPIC_TICK,)) if len(piece.get(TOPIC_TICK, ())))
+    assert pieces > 1
+    _run, (base, what) = replay_file(sim_log, [None, {"PID_KP": 9.0}])
+    stepped = replay(load_run(sim_log), batch=False)
+    assert base.stepped == 1 and what.stepped == len(what) == len(stepped)
+    _same_replay(base, stepped)
+    assert what.first_mismatch() is not None  # (the what-if against its log: it did change the thrust)
