@@ -98,11 +98,14 @@ def read_chunk(fd: int, info: ChunkInfo) -> bytes:
     rec = os.pread(fd, info.length, info.offset)
     if len(rec) != info.length or rec[0] != OP_CHUNK:
         raise ChunkError(f"chunk at byte {info.offset}: not a complete chunk record")
-    _start, _end, usize, crc = _CHUNK_HEAD.unpack_from(rec, 9)
-    p = 9 + _CHUNK_HEAD.size
-    name_len = struct.unpack_from("<I", rec, p)[0]
-    p += 4 + name_len
-    csize = struct.unpack_from("<Q", rec, p)[0]
+    try:
+        _start, _end, usize, crc = _CHUNK_HEAD.unpack_from(rec, 9)
+        p = 9 + _CHUNK_HEAD.size
+        name_len = struct.unpack_from("<I", rec, p)[0]
+        p += 4 + name_len
+        csize = struct.unpack_from("<Q", rec, p)[0]
+    except struct.error:
+        raise ChunkError(f"chunk at byte {info.offset}: record too short for its header") from None
     p += 8
     if p + csize > len(rec):
         raise ChunkError(f"chunk at byte {info.offset}: compressed data overruns the record")

@@ -29,6 +29,7 @@ from typing import IO, Any, overload
 
 import numpy as np
 from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
 from mcap.records import Channel, Metadata, Schema, Statistics
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -400,6 +401,7 @@ def read_summary(fh: IO[bytes], size: int) -> LogIndex:
         index.chunks = sorted(chunks, key=lambda c: c.offset)
     if not index.chunks and index.statistics is not None and index.statistics.message_count:
         raise IndexError_("the summary has no chunk index")  # unindexed file: the scan finds the messages
+    _check_chunks(index.chunks, summary_start)
     # Metadata records sit in the data section; the summary's Metadata Index says where.
     for off, length in metadata_at:
         if off + 9 + length > size:
@@ -410,6 +412,31 @@ def read_summary(fh: IO[bytes], size: int) -> LogIndex:
             raise IndexError_("metadata index does not point at a metadata record")
         index.metadata.append(_record(Metadata, head[9:]))
     return index
+
+
+def _check_chunks(chunks: Sequence[ChunkInfo], data_end: int) -> None:
+    """Every chunk and Message Index the summary lists lies in the data section, where it says.
+
+    The reader reads, allocates and counts by these numbers; a summary that is damaged but still
+    parses (a changed byte in an offset) raises IndexError_, and the file is then scanned.
+    """
+    if isinstance(chunks, ChunkTable):
+        c, e = chunks._c, chunks._e
+        offset, length, index_length = c["offset"], c["length"], c["index_length"]
+        end = offset + length
+        if len(offset) and not (bool((offset >= len(MAGIC)).all()) and bool((length > 0).all())
+                                and bool((index_length >= 0).all()) and bool((end + index_length <= data_end).all())):
+            raise IndexError_("a chunk index points out of the data section")
+        row, off = e["row"], e["off"]
+        if len(off) and not (bool((off >= end[row]).all()) and bool((off < (end + index_length)[row]).all())):
+            raise IndexError_("a message index offset points out of its chunk's message indexes")
+        return
+    for ch in chunks:  # (the record-by-record parse: a channel listed twice)
+        end = ch.offset + ch.length
+        if not (ch.offset >= len(MAGIC) and ch.length > 0 and ch.index_length >= 0
+                and end + ch.index_length <= data_end) or \
+                any(not end <= o < end + ch.index_length for o in ch.index_offsets.values()):
+            raise IndexError_("a chunk index points out of the data section")
 
 
 def scan(fh: IO[bytes], size: int) -> LogIndex:
@@ -438,39 +465,47 @@ def scan(fh: IO[bytes], size: int) -> LogIndex:
             index.stop = f"record (opcode 0x{op:02x}) at byte {pos} is cut: {length} bytes announced, " \
                          f"{size - pos - 9} present"
             break
-        if op == OP_CHUNK:
-            fixed = fh.read(_CHUNK_HEAD.size + 4)
-            start, stop_t, usize, _crc = _CHUNK_HEAD.unpack_from(fixed)
-            name_len = _U32.unpack_from(fixed, _CHUNK_HEAD.size)[0]
-            name = fh.read(name_len).decode(errors="replace")
-            csize = _U64.unpack(fh.read(8))[0]
-            last = ChunkInfo(start, stop_t, pos, 9 + length, name, csize, usize, {}, 0, None)
-            if last.data_offset + csize > end:
-                index.stop = f"chunk at byte {pos}: its data overruns the record"
+        try:
+            if op == OP_CHUNK:
+                fixed = fh.read(_CHUNK_HEAD.size + 4)
+                start, stop_t, usize, _crc = _CHUNK_HEAD.unpack_from(fixed)
+                name_len = _U32.unpack_from(fixed, _CHUNK_HEAD.size)[0]
+                name = fh.read(name_len).decode(errors="replace")
+                csize = _U64.unpack(fh.read(8))[0]
+                last = ChunkInfo(start, stop_t, pos, 9 + length, name, csize, usize, {}, 0, None)
+                if last.data_offset + csize > end:
+                    index.stop = f"chunk at byte {pos}: its data overruns the record"
+                    break
+                found.append(last)
+            elif op == OP_MESSAGE_INDEX and last is not None:
+                cid = _U16.unpack(fh.read(2))[0]
+                last.index_offsets[cid] = pos
+                last.index_length = end - (last.offset + last.length)
+                n_bytes = _U32.unpack(fh.read(4))[0]
+                if n_bytes > length - 6 or n_bytes % 16:  # not its own record's entries: damaged
+                    last.index_offsets, last.counts = {}, None  # the chunk's records are walked instead
+                    last = None  # (and its further message indexes ignored)
+                else:
+                    if last.counts is None:
+                        last.counts = {}
+                    last.counts[cid] = n_bytes // 16
+            elif op in (OP_SCHEMA, OP_CHANNEL, OP_METADATA, OP_STATISTICS):
+                body = fh.read(length)
+                if op == OP_SCHEMA:
+                    s = _record(Schema, body)
+                    index.schemas[s.id] = s
+                elif op == OP_CHANNEL:
+                    c = _record(Channel, body)
+                    index.channels[c.id] = c
+                elif op == OP_METADATA:
+                    index.metadata.append(_record(Metadata, body))
+            elif op == OP_MESSAGE:
+                index.loose_messages += 1
+            elif op == OP_FOOTER:
+                index.complete = True
                 break
-            found.append(last)
-        elif op == OP_MESSAGE_INDEX and last is not None:
-            cid = _U16.unpack(fh.read(2))[0]
-            last.index_offsets[cid] = pos
-            last.index_length = end - (last.offset + last.length)
-            n_bytes = _U32.unpack(fh.read(4))[0]
-            if last.counts is None:
-                last.counts = {}
-            last.counts[cid] = n_bytes // 16
-        elif op in (OP_SCHEMA, OP_CHANNEL, OP_METADATA, OP_STATISTICS):
-            body = fh.read(length)
-            if op == OP_SCHEMA:
-                s = _record(Schema, body)
-                index.schemas[s.id] = s
-            elif op == OP_CHANNEL:
-                c = _record(Channel, body)
-                index.channels[c.id] = c
-            elif op == OP_METADATA:
-                index.metadata.append(_record(Metadata, body))
-        elif op == OP_MESSAGE:
-            index.loose_messages += 1
-        elif op == OP_FOOTER:
-            index.complete = True
+        except (struct.error, ValueError, UnicodeDecodeError, McapError) as exc:  # a damaged record
+            index.stop = f"record (opcode 0x{op:02x}) at byte {pos} is damaged: {exc}"
             break
         if op not in (OP_CHUNK, OP_MESSAGE_INDEX):
             last = None  # the chunk's group of message indexes is over: its counts are complete
@@ -488,5 +523,5 @@ def read_index(path: str | os.PathLike[str]) -> LogIndex:
     with open(path, "rb") as fh:
         try:
             return read_summary(fh, size)
-        except (IndexError_, struct.error, ValueError, UnicodeDecodeError, OSError):
+        except (IndexError_, struct.error, ValueError, UnicodeDecodeError, OSError, McapError):
             return scan(fh, size)

@@ -291,7 +291,10 @@ def _decode_metadata(values: Mapping[str, str]) -> dict[str, Any]:
     for k, v in values.items():
         if k == "json_keys":
             continue
-        out[k] = encoding.decode(v.encode()) if k in json_keys else v
+        try:
+            out[k] = encoding.decode(v.encode()) if k in json_keys else v
+        except ValueError:  # a damaged value: kept as the text it is, the others decoded
+            out[k] = v
     return out
 
 

@@ -12,9 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
+from autopilot.log import NotMcapError, load_run
 from autopilot.log import chunks as chunks_mod
-from autopilot.log import load_run
 from autopilot.log.index import read_index
 from autopilot.replay import same_bits
 from autopilot.vocabulary.topics import TOPIC_TICK, TOPIC_TRUTH
@@ -60,3 +62,63 @@ def test_a_damaged_message_index_in_a_group_costs_only_its_chunk(log: Path, tmp_
         assert len(ticks) == N - in_victim, grouped  # the other chunks' ticks are all there
         assert f"chunk at byte {victim.offset}" in run.note and "1 damaged chunk(s)" in run.note
         assert np.isin(np.arange(N), ticks["tick"]).sum() == N - in_victim
+
+
+@settings(max_examples=40, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(damage=st.lists(st.tuples(st.one_of(st.floats(0.0, 1.0), st.floats(0.9, 1.0)), st.integers(0, 255)),
+                       min_size=1, max_size=6))
+def test_any_damage_is_read_and_the_same_grouped_or_one_by_one(log: Path, tmp_path_factory: pytest.TempPathFactory,  # noqa: F811
+                                                               damage: list[tuple[float, int]]) -> None:
+    """Bytes changed anywhere in a small-chunk log (records, message indexes, summary, footer; half
+    of them in the last tenth, where the summary is): the log still loads (a damaged summary is
+    scanned, a damaged chunk skipped; only a changed magic is refused, as not MCAP), and the
+    grouped reader keeps exactly what the one-by-one reader keeps."""
+    data = bytearray(log.read_bytes())
+    for where, value in damage:
+        data[min(len(data) - 1, int(where * len(data)))] = value
+    bad = tmp_path_factory.mktemp("damaged") / "run.mcap"
+    bad.write_bytes(bytes(data))
+    if bytes(data[:8]) != log.read_bytes()[:8]:  # the magic: not an MCAP file any more, and said so
+        with pytest.raises(NotMcapError):
+            load_run(bad, workers=1)
+        return
+    runs = []
+    for below in (chunks_mod.GROUP_CHUNKS_BELOW, 0):
+        old, chunks_mod.GROUP_CHUNKS_BELOW = chunks_mod.GROUP_CHUNKS_BELOW, below
+        try:
+            runs.append(load_run(bad, workers=1))
+        finally:
+            chunks_mod.GROUP_CHUNKS_BELOW = old
+    grouped, alone = runs
+    assert grouped.note == alone.note
+    for topic in alone.topics:
+        a, b = grouped.topic(topic), alone.topic(topic)
+        assert len(a) == len(b) and (a.log_time_ns == b.log_time_ns).all(), topic
+        for f in b.fields:
+            if b[f].dtype.kind in "fiub":
+                assert same_bits(a[f], b[f]).all(), (topic, f)
+            else:
+                assert a[f].tolist() == b[f].tolist(), (topic, f)
+
+
+@pytest.mark.parametrize("value", [2**62, 0, 12345])
+def test_a_summary_that_parses_but_points_elsewhere_is_scanned(log: Path, tmp_path: Path, value: int) -> None:  # noqa: F811
+    """A changed message index offset in the summary's Chunk Index: the reader must not read,
+    count or allocate by it (2**62 once asked for petabytes); the file is scanned, nothing is lost."""
+    index = read_index(log)
+    tick_cid = next(c.id for c in index.channels.values() if c.topic == TOPIC_TICK)
+    victim = index.chunks[3]
+    data = bytearray(log.read_bytes())
+    entry = struct.pack("<H", tick_cid) + struct.pack("<Q", victim.index_offsets[tick_cid])
+    at = data.rindex(entry)  # in the summary (the file's last copy of these bytes)
+    struct.pack_into("<Q", data, at + 2, value)
+    bad = tmp_path / "bad-summary.mcap"
+    bad.write_bytes(bytes(data))
+    damaged = read_index(bad)
+    assert not damaged.from_summary  # scanned
+    run, whole = load_run(bad, workers=1), load_run(log, workers=1)
+    for topic in (TOPIC_TICK, TOPIC_TRUTH):
+        a, b = run.topic(topic), whole.topic(topic)
+        assert len(a) == len(b) == N
+        assert all(same_bits(a[f], b[f]).all() for f in b.fields)
