@@ -50,9 +50,10 @@ import numpy as np
 
 from autopilot import tickcheck
 from autopilot.core.controller import ControlInputs, DepthController
+from autopilot.cores import available_cores
 from autopilot.log.index import LogIndex
 from autopilot.log.progress import Progress, TerminalProgress
-from autopilot.log.reader import PARALLEL_MIN_BYTES, Run, TopicData, available_cores, iter_batches
+from autopilot.log.reader import PARALLEL_MIN_BYTES, Run, TopicData, iter_batches
 from autopilot.opening import UsageError, load
 from autopilot.opening import index_of as _index
 from autopilot.opening import load_indexed as _load_indexed

@@ -253,9 +253,9 @@ def main() -> int:
     args = ap.parse_args()
     seconds = 600.0 if args.quick else 3600.0
     long_log, minute = make_logs(args.dir, seconds)
+    from autopilot.cores import available_cores
     from autopilot.log import load_run
     from autopilot.log.index import read_index
-    from autopilot.log.reader import available_cores
 
     index = read_index(long_log)
     run = load_run(long_log)

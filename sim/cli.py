@@ -26,11 +26,15 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from autopilot.vocabulary import params as vocab
-from sim import scenario as scenario_mod
-from sim.metrics import METRIC_KEYS
+
+if TYPE_CHECKING:
+    from sim import scenario as scenario_mod
+
+# sim.scenario (the plant, numpy) is imported by the commands that use it, not with this module:
+# `rov-sim report` starts its drawing process before anything heavy is imported (sim.log_cli).
 
 CONTROLLER_NAMES = ("pid", "l1", "extended")
 
@@ -120,11 +124,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = argv is None  # the `rov-sim` process itself, not a caller in Python
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ("report", "export"):
-        from sim import logtools
+        from sim import log_cli
 
         if argv[0] == "report":
-            return logtools.report_main(argv[1:], command=command)
-        return logtools.export_main(argv[1:])
+            return log_cli.report_main(argv[1:], command=command)
+        return log_cli.export_main(argv[1:])
+    from sim import scenario as scenario_mod
+
     try:
         args = _parser().parse_args(argv)
         from sim import analysis_cli
@@ -181,6 +187,8 @@ def _jsonable(value: Any) -> Any:
 
 
 def _metrics_json(metrics: dict[str, Any]) -> dict[str, Any]:
+    from sim.metrics import METRIC_KEYS
+
     return {k: _jsonable(metrics[k]) for k in METRIC_KEYS}
 
 
@@ -222,6 +230,8 @@ def _metrics_lines(controller: str, m: dict[str, Any]) -> str:
 # --- commands ---------------------------------------------------------------------------------
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from sim import scenario as scenario_mod
+
     for name, path in scenario_mod.shipped().items():
         try:
             sc = scenario_mod.load(str(path))
@@ -245,6 +255,7 @@ def _open_logger(out: Path, sc: scenario_mod.Scenario, controller: str, seed: in
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from sim import report, runner
+    from sim import scenario as scenario_mod
 
     sc = scenario_mod.load(args.scenario)
     params = _overrides(args.set)
@@ -272,6 +283,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from sim import report, runner
+    from sim import scenario as scenario_mod
 
     sc = scenario_mod.load(args.scenario)
     params = _overrides(args.set)
@@ -314,6 +326,7 @@ class _ProgressBar:
 
 def _cmd_batch(args: argparse.Namespace) -> int:
     from sim import batch
+    from sim import scenario as scenario_mod
 
     sc = scenario_mod.load(args.scenario)
     params = _overrides(args.set)

@@ -1,7 +1,4 @@
-"""``rov-sim report LOG.mcap`` and ``rov-sim export LOG.mcap --csv DIR``: the simulator's outputs from any log.
-
-    rov-sim report LOG.mcap [--out DIR]   DIR/metrics.json and DIR/report.png, as ``rov-sim run`` writes them
-    rov-sim export LOG.mcap --csv DIR     the signals as CSV, one file per topic (autopilot.log.export_csv)
+"""The simulator's outputs from any log: what ``rov-sim report`` computes (the command: :mod:`sim.log_cli`).
 
 The report rebuilds the run's trace (the fields of a :class:`sim.runner.Trace`) from the log and
 hands it to the simulator's own :func:`sim.metrics.compute` and Fig. 8 figure (:class:`sim.report.Fig8`),
@@ -26,11 +23,9 @@ outputs cannot be written; errors are one line on stderr.
 
 from __future__ import annotations
 
-import argparse
 import math
 import re
 import sys
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
@@ -45,26 +40,19 @@ from autopilot.vocabulary.params import defaults
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_MISSION, TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
 from sim import metrics as metrics_mod
 from sim.report import Curves
-from sim.report_worker import ReportWorker
 from sim.scenario import CONTROLLERS, Scenario
 
 if TYPE_CHECKING:
     from autopilot.log import Run
+    from sim.report_worker import ReportWorker
     from sim.runner import RunResult
 
-# autopilot.log (0.2 s of imports) is imported where it is used: `rov-sim report` starts its
-# drawing process before, so that the process does not wait for it (sim.report_worker).
 
 #: The simulator's disturbance events on /log (sim.runner): "sim: LABEL at t = T s".
 _EVENT = re.compile(r"^sim: (?P<label>.+) at t = (?P<t>[-+0-9.eE]+) s$")
 _CONTROLLER_NAMES = {v: k for k, v in CONTROLLERS.items()}
 #: What a report reads of a log (the MAVLink traffic of a vehicle log is not needed).
 REPORT_TOPICS = (TOPIC_TICK, TOPIC_TRUTH, TOPIC_PARAMS, TOPIC_MISSION, TOPIC_LOG)
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # type: ignore[override]
-        raise UsageError(message)
 
 
 @dataclass
@@ -205,29 +193,8 @@ def result_from_log(run: Run) -> LogReport:
 
 # --- rov-sim report -----------------------------------------------------------------------------
 
-def report_main(argv: Sequence[str] | None = None, *, command: bool = False) -> int:
-    """``rov-sim report LOG.mcap [--out DIR]``: metrics.json and report.png of a logged run.
-
-    The figure is drawn by a :class:`sim.report_worker.ReportWorker`, started before the log is
-    read so that matplotlib is imported on another core meanwhile (where one is free).
-    ``command``: this process is the command itself (``argv`` None, or ``rov-sim``'s own), so
-    that a figure drawn here may import matplotlib as lean as the drawing process does.
-    """
-    command = command or argv is None
-    p = _Parser(prog="rov-sim report", description="Metrics and figures of a run, from its MCAP log.")
-    p.add_argument("log", type=Path, metavar="LOG.mcap")
-    p.add_argument("--out", type=Path, metavar="DIR",
-                   help="output directory (default: LOG-report/ next to the log)")
-    try:
-        args = p.parse_args(list(sys.argv[1:] if argv is None else argv))
-    except UsageError as exc:
-        print(f"rov-sim report: error: {exc}", file=sys.stderr)
-        return 2
-    with ReportWorker.start(lean=command) as painter:
-        return _report(args.log, args.out, painter)
-
-
-def _report(log: Path, out: Path | None, painter: ReportWorker) -> int:
+def report(log: Path, out: Path | None, painter: ReportWorker) -> int:
+    """Read ``log``, hand its curves to ``painter``, write ``out``/metrics.json and report.png: the exit status."""
     from autopilot.log.progress import TerminalProgress
 
     try:
@@ -257,34 +224,3 @@ def _report(log: Path, out: Path | None, painter: ReportWorker) -> int:
     print(f"wrote {out / 'metrics.json'}, {png}")
     return 0
 
-
-# --- rov-sim export -----------------------------------------------------------------------------
-
-def export_main(argv: Sequence[str] | None = None) -> int:
-    """``rov-sim export LOG.mcap --csv DIR``: one CSV per topic."""
-    from autopilot.log import export_csv
-    from autopilot.log.progress import TerminalProgress
-
-    p = _Parser(prog="rov-sim export", description="The signals of a run's MCAP log as CSV, one file per topic.")
-    p.add_argument("log", type=Path, metavar="LOG.mcap")
-    p.add_argument("--csv", type=Path, metavar="DIR", required=True, help="directory of the CSV files")
-    try:
-        args = p.parse_args(list(sys.argv[1:] if argv is None else argv))
-        with TerminalProgress(f"reading {args.log.name}") as bar:
-            run = load(args.log, progress=bar)
-    except UsageError as exc:
-        print(f"rov-sim export: error: {exc}", file=sys.stderr)
-        return 2
-    try:
-        if args.csv.exists() and not args.csv.is_dir():
-            raise NotADirectoryError(f"--csv {args.csv}: exists and is not a directory")
-        written = export_csv(run, args.csv)
-    except OSError as exc:
-        print(f"rov-sim export: error: {exc}", file=sys.stderr)
-        return 1
-    if run.truncated:
-        print(f"{args.log}: note: {run.note}")
-    counts = ", ".join(f"{path.name} ({len(run.topics[topic])} rows)"
-                       for topic, path in zip(run.topics, written, strict=True))
-    print(f"wrote {len(written)} files to {args.csv}: {counts}")
-    return 0

@@ -10,15 +10,16 @@ curves need the trace, the titles need the metrics.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     from sim.runner import RunResult
@@ -153,6 +154,7 @@ class Fig8:
     def __init__(self) -> None:
         self._metadata: dict[str, str] = {}
         self.figure = fig = _new_figure(FIG8_SIZE)
+        self._canvas = cast("FigureCanvasAgg", fig.canvas)
         a, b, c = self.axes = fig.subplots(3, 1, sharex=True)
         _depth_axis(a)
         a.text(0.005, 0.02, "(a) depth", transform=a.transAxes, fontsize=9)
@@ -167,6 +169,8 @@ class Fig8:
         for ax in self.axes:  # created now rather than by the first draw, which waits for the data
             ax.xaxis.get_major_ticks(_TICKS)
             ax.yaxis.get_major_ticks(_TICKS)
+        #: The panels the canvas holds as the figure is now (titles drawn onto it included).
+        self._drawn: frozenset[int] = frozenset()
 
     def curves(self, curves: Curves, controller: str, events: Sequence[tuple[float, str]]) -> None:
         for panel, name, label, style in _FIG8_LINES:
@@ -177,15 +181,101 @@ class Fig8:
         for ax, loc in zip(self.axes, _LEGEND_AT, strict=True):
             _mark_events(ax, events)
             ax.legend(loc=loc, fontsize=8)
+        self._drawn = frozenset()
 
     def titles(self, name: str, controller: str, metrics: Mapping[str, Any]) -> None:
+        """The titles of panels (a) and (b). On a figure drawn already they are drawn onto it.
+
+        Their place is fixed (``y=1.0``: where matplotlib would put them, as nothing is drawn
+        above a panel), which spares a draw the measure of every panel's decorations, and lets
+        them be drawn last: they hold the metrics, computed while the rest is drawn. Drawn last
+        is the same pixels as drawn in turn, since nothing else is drawn where they go; that is
+        checked, and the figure drawn again if not so.
+        """
         self._metadata = {"Title": fig8_title(name, controller, metrics), "Description": thrust_title(metrics)}
-        self.axes[0].set_title(self._metadata["Title"], fontsize=10)
-        self.axes[1].set_title(self._metadata["Description"], fontsize=9)
+        texts = (self.axes[0].set_title(self._metadata["Title"], fontsize=10, y=1.0),
+                 self.axes[1].set_title(self._metadata["Description"], fontsize=9, y=1.0))
+        if not {0, 1} <= self._drawn:
+            return
+        renderer = self._canvas.get_renderer()
+        pixels = self.pixels()
+        if all(_blank(pixels, text.get_window_extent(renderer)) for text in texts):
+            for text in texts:
+                self.figure.draw_artist(text)
+        else:  # (something drawn where a title goes: only a whole draw gives its order)
+            self._drawn = frozenset()
+
+    def draw(self, panels: Collection[int] | None = None) -> None:
+        """Render the figure on its canvas; ``panels``: only those (indices of :attr:`axes`), the others left blank.
+
+        Two processes may each draw some panels of the same figure, then :meth:`join` the halves.
+        """
+        hidden = [ax for i, ax in enumerate(self.axes) if panels is not None and i not in panels]
+        for ax in hidden:
+            ax.set_visible(False)
+        try:
+            self._canvas.draw()
+        finally:
+            for ax in hidden:
+                ax.set_visible(True)
+        self._drawn = frozenset(i for i, ax in enumerate(self.axes) if ax not in hidden)
+
+    def pixels(self) -> np.ndarray:
+        """The canvas as drawn: rows × columns × RGBA, top row first (a view: :meth:`join` writes it)."""
+        return np.asarray(self._canvas.buffer_rgba())
+
+    def join_row(self) -> int:
+        """The row of pixels halfway between panels (b) and (c), where nothing is drawn: (a)-(b) above, (c) below."""
+        above, below = self.axes[1].get_position().y0, self.axes[2].get_position().y1
+        return round(self.figure.bbox.height * (1.0 - (above + below) / 2.0))
+
+    def lower_part(self) -> np.ndarray | None:
+        """After ``draw(panels=[2])``: the rows from :meth:`join_row` down, or None if (c) drew above them."""
+        pixels, row = self.pixels(), self.join_row()
+        return pixels[row:].copy() if _is_background(pixels[:row]) else None
+
+    def join(self, lower: np.ndarray | None) -> bool:
+        """After ``draw(panels=[0, 1])``: the whole figure, with :meth:`lower_part` drawn by another process.
+
+        The same pixels as one draw of the whole figure, when (a) and (b) drew nothing below the
+        row and (c) nothing above it (checked, here and in :meth:`lower_part`): the panels'
+        drawings do not overlap, so their order does not matter. False (nothing changed) otherwise.
+        """
+        pixels, row = self.pixels(), self.join_row()
+        if (self._drawn != {0, 1} or lower is None or lower.shape != pixels[row:].shape
+                or not _is_background(pixels[row:])):
+            return False
+        pixels[row:] = lower
+        self._drawn |= {2}
+        return True
 
     def save(self, path: Path) -> Path:
-        """The PNG file; its text chunks hold the titles drawn (Title, Description), for tools."""
-        return _save(self.figure, path, self._metadata)
+        """The PNG file; its text chunks hold the titles drawn (Title, Description), for tools.
+
+        What :meth:`draw` left on the canvas is written as it is (``savefig`` would draw it again).
+        """
+        if self._drawn != {0, 1, 2}:
+            self.draw()
+        from matplotlib.image import imsave
+
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # What savefig does after its draw (FigureCanvasAgg.print_png): the same file.
+        imsave(path, self._canvas.buffer_rgba(), format="png", origin="upper", dpi=DPI,
+               metadata=dict(self._metadata), pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+        return path
+
+
+def _is_background(pixels: np.ndarray) -> bool:
+    """Whether these pixels are all the figure's background (opaque white: nothing drawn there)."""
+    return bool((pixels == 255).all())
+
+
+def _blank(pixels: np.ndarray, box: Any, margin: int = 2) -> bool:
+    """Whether nothing is drawn in ``box`` (display coordinates, origin bottom left), ``margin`` pixels around."""
+    height, width = pixels.shape[:2]
+    top, bottom = max(0, int(height - box.y1) - margin), min(height, int(np.ceil(height - box.y0)) + margin)
+    left, right = max(0, int(box.x0) - margin), min(width, int(np.ceil(box.x1)) + margin)
+    return _is_background(pixels[top:bottom, left:right])
 
 
 def _save(fig: Figure, path: Path, metadata: Mapping[str, str] | None = None) -> Path:

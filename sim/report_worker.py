@@ -26,9 +26,10 @@ from collections.abc import Mapping, Sequence
 from multiprocessing.connection import Connection
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from sim.report import Curves
+if TYPE_CHECKING:
+    from sim.report import Curves
 
 #: How long the parent waits for the child to draw and write the PNG once it has everything.
 DRAW_TIMEOUT_S = 120.0
@@ -80,8 +81,11 @@ def _serve(conn: Connection, parent_end: Connection | None) -> None:
         fig = report.Fig8()
         curves, controller, events = conn.recv()
         fig.curves(curves, controller, events)
-        name, metrics, path = conn.recv()
-        fig.titles(name, controller, metrics)
+        with LowerPart.start(fig) as lower:  # panel (c), drawn meanwhile on the other core
+            fig.draw(panels=None if lower is None else (0, 1))  # while the parent computes the metrics
+            name, metrics, path = conn.recv()
+            fig.titles(name, controller, metrics)
+            joined = lower is not None and fig.join(lower.rows(fig))  # (if not, save() draws it all)
         fig.save(Path(path))
     except EOFError:  # the parent gave up (bad input, interrupted): nothing to draw
         return
@@ -90,9 +94,85 @@ def _serve(conn: Connection, parent_end: Connection | None) -> None:
     except BaseException:
         _answer(conn, ("error", traceback.format_exc()))
     else:
-        _answer(conn, ("done",))
+        _answer(conn, ("done", "child and its copy" if joined else "child"))
     finally:
         conn.close()
+
+
+class LowerPart:
+    """Panel (c) of a Fig. 8 figure, drawn by a forked copy of the drawing process while it draws (a) and (b).
+
+    The figure is the same objects in both processes (fork): the copy draws (c) alone, sends the
+    rows below :meth:`sim.report.Fig8.join_row` through a pipe, and exits; the drawing process
+    joins them to its own (:meth:`sim.report.Fig8.join`). Measured: (a)-(b) and (c) take 60 % and
+    40 % of a whole draw. The copy's work is bounded (one draw of data it already holds), and
+    it exits on its own even if the drawing process is killed (its pipe breaks).
+    """
+
+    def __init__(self, pid: int, fd: int) -> None:
+        self._pid: int | None = pid
+        self._fd = fd
+
+    @classmethod
+    def start(cls, fig: Any) -> contextlib.AbstractContextManager[LowerPart | None]:
+        """A copy drawing ``fig``'s panel (c), or None where processes cannot be forked (not Linux)."""
+        if not sys.platform.startswith("linux"):  # (fork is Linux's start method here; elsewhere unsafe)
+            return contextlib.nullcontext()
+        read_fd, write_fd = os.pipe()
+        try:
+            pid = os.fork()
+        except OSError:  # (no process to be had: this one draws everything)
+            os.close(read_fd)
+            os.close(write_fd)
+            return contextlib.nullcontext()
+        if pid == 0:  # pragma: no cover - the copy (coverage does not follow forks); checked by its pixels
+            os.close(read_fd)
+            _draw_lower(fig, write_fd)
+        os.close(write_fd)
+        return cls(pid, read_fd)
+
+    def rows(self, fig: Any) -> Any:
+        """The copy's rows, or None if it drew above the join or did not finish (it has ended either way)."""
+        with open(self._fd, "rb", closefd=True) as pipe:
+            data = pipe.read()
+        self._reap(kill=False)
+        import numpy as np
+
+        shape = fig.pixels()[fig.join_row():].shape
+        if len(data) != int(np.prod(shape)):
+            return None
+        return np.frombuffer(data, dtype=np.uint8).reshape(shape)
+
+    def _reap(self, *, kill: bool) -> None:
+        if self._pid is None:
+            return
+        if kill:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self._pid, signal.SIGKILL)
+        os.waitpid(self._pid, 0)
+        self._pid = None
+
+    def __enter__(self) -> LowerPart:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._pid is not None:  # (not collected: the drawing process is giving up)
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
+            self._reap(kill=True)
+
+
+def _draw_lower(fig: Any, fd: int) -> None:  # pragma: no cover - runs in the forked copy
+    status = 1
+    try:
+        fig.draw(panels=(2,))
+        lower = fig.lower_part()
+        with open(fd, "wb", closefd=True) as pipe:
+            if lower is not None:  # (else nothing: the drawing process draws the whole figure)
+                pipe.write(memoryview(lower).cast("B"))
+        status = 0
+    finally:
+        os._exit(status)  # no atexit handlers, no flushing of the drawing process's buffers
 
 
 def _answer(conn: Connection, message: tuple[Any, ...]) -> None:
@@ -149,6 +229,8 @@ class ReportWorker:
         self._conn = conn
         self._curves: tuple[Curves, str, list[tuple[float, str]]] | None = None
         self._answered = False
+        #: Who drew the figure written: "child", "child and its copy" (:class:`LowerPart`) or "here".
+        self.drawn_by = ""
         self._sending: threading.Thread | None = None
 
     @classmethod
@@ -163,7 +245,7 @@ class ReportWorker:
         child does (:func:`_lean_matplotlib`).
         """
         if cores is None:
-            from autopilot.log.reader import available_cores
+            from autopilot.cores import available_cores
 
             cores = available_cores()
         if others is None:
@@ -206,6 +288,7 @@ class ReportWorker:
         if self._conn is not None:
             answer = self._ask((name, dict(metrics), str(path)))
             if answer is not None and answer[0] == "done":
+                self.drawn_by = str(answer[1])
                 return path
             if answer is not None and answer[0] == "oserror":
                 raise OSError(answer[1], answer[2], answer[3])
@@ -219,6 +302,7 @@ class ReportWorker:
         fig = report.Fig8()
         fig.curves(curves, controller, events)
         fig.titles(name, controller, metrics)
+        self.drawn_by = "here"
         return fig.save(path)
 
     def _ask(self, message: tuple[Any, ...]) -> tuple[Any, ...] | None:

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from mcap.records import Channel, Schema
 
+from autopilot.cores import available_cores
 from autopilot.log import cdr, encoding
 from autopilot.log.chunks import BatchResult, Part, decode_batch, discover_channels
 from autopilot.log.index import MAGIC, ChunkInfo, LogIndex, read_index
@@ -411,14 +412,6 @@ def _batches(chunks: list[ChunkInfo], workers: int) -> list[list[ChunkInfo]]:
     if cur:
         out.append(cur)
     return out
-
-
-def available_cores() -> int:
-    """Cores this process may run on."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def _pool(kind: str, workers: int) -> Any:

@@ -14,7 +14,7 @@ import pytest
 from autopilot.log import RunLogger, load_run
 from autopilot.vocabulary.topics import TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
 from sim import cli as sim_cli
-from sim.logtools import export_main, report_main
+from sim.log_cli import export_main, report_main
 from tests.mcap_reference import decoded_messages
 
 

@@ -23,7 +23,7 @@ from autopilot.vocabulary.params import defaults
 from autopilot.vocabulary.topics import TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
 from sim import cli as sim_cli
 from sim import report
-from sim.logtools import report_main
+from sim.log_cli import report_main
 from sim.report_worker import ReportWorker
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -159,6 +159,63 @@ def test_a_run_logs_report_is_the_runs_own_figure_pixel_for_pixel(step_run: Path
     assert np.array_equal(_pixels(step_run / "report.png"), _pixels(tmp_path / "report.png"))
 
 
+def _fig8(curves: report.Curves, *, titles: bool = True) -> report.Fig8:
+    fig = report.Fig8()
+    fig.curves(curves, "extended", [(12.0, "current")])
+    if titles:
+        fig.titles("hold-5min", "extended", {"settling_time_s": 1.5, "rms_error_ramps_m": 0.0042, "lag_s": 0.12,
+                                            "holding_thrust_n": 1.21})
+    return fig
+
+
+def _drawn(fig: report.Fig8, tmp_path: Path, name: str) -> np.ndarray:
+    return _pixels(fig.save(tmp_path / f"{name}.png"))
+
+
+def test_a_figure_drawn_in_parts_is_matplotlibs_figure_pixel_for_pixel(spikes: Path, tmp_path: Path) -> None:
+    """(c) drawn by one process and (a)-(b) by another, titles drawn last: the same PNG as savefig's one draw."""
+    from sim.logtools import _rebuild, load
+
+    curves = report.Curves.of(_rebuild(load(spikes)).trace)
+    whole = _fig8(curves)
+    whole.figure.savefig(tmp_path / "savefig.png", dpi=report.DPI)  # matplotlib's own: one draw of everything
+    reference = _pixels(tmp_path / "savefig.png")
+    assert np.array_equal(_drawn(_fig8(curves), tmp_path, "one"), reference)
+
+    parts = _fig8(curves, titles=False)
+    parts.draw(panels=[2])  # what the drawing process's copy does
+    lower = parts.lower_part()
+    assert lower is not None and lower.shape == (990 - parts.join_row(), 1100, 4)
+    parts.draw(panels=[0, 1])  # and the drawing process, meanwhile
+    assert report._is_background(parts.pixels()[parts.join_row():])  # (c) left blank here
+    parts.titles("hold-5min", "extended", {"settling_time_s": 1.5, "rms_error_ramps_m": 0.0042, "lag_s": 0.12,
+                                          "holding_thrust_n": 1.21})  # drawn onto the canvas
+    assert parts.join(lower)
+    assert np.array_equal(_drawn(parts, tmp_path, "parts"), reference)
+
+
+def test_parts_that_would_overlap_are_not_joined_and_the_figure_is_drawn_whole(spikes: Path,
+                                                                              tmp_path: Path) -> None:
+    from sim.logtools import _rebuild, load
+
+    curves = report.Curves.of(_rebuild(load(spikes)).trace)
+    for panel, y, where in ((2, 1.08, "(c) above the join"), (1, -0.08, "(b) below it"),
+                            (0, 1.03, "(a) where its title goes")):
+        fig = _fig8(curves, titles=False)
+        fig.axes[panel].text(0.5, y, "a note", transform=fig.axes[panel].transAxes, fontsize=9)
+        fig.draw(panels=[2])
+        lower = fig.lower_part()
+        fig.draw(panels=[0, 1])
+        fig.titles("hold-5min", "extended", {"settling_time_s": 1.5, "holding_thrust_n": 1.21})
+        assert (lower is None) == (panel == 2), where  # the copy sees (c) above the join itself
+        assert not fig.join(lower), where  # (and the titles' case: drawn last, they would not be in turn)
+        reference = _fig8(curves)
+        reference.axes[panel].text(0.5, y, "a note", transform=reference.axes[panel].transAxes, fontsize=9)
+        reference.titles("hold-5min", "extended", {"settling_time_s": 1.5, "holding_thrust_n": 1.21})
+        reference.figure.savefig(tmp_path / "savefig.png", dpi=report.DPI)
+        assert np.array_equal(_drawn(fig, tmp_path, "fig"), _pixels(tmp_path / "savefig.png")), where
+
+
 def test_the_same_pixels_from_a_forked_child_a_spawned_one_and_this_process(spikes: Path,
                                                                              tmp_path: Path) -> None:
     assert report_main([str(spikes), "--out", str(tmp_path / "command")]) == 0
@@ -180,6 +237,10 @@ def test_the_same_pixels_from_a_forked_child_a_spawned_one_and_this_process(spik
                 w.child.join(10)
             w.curves(report.Curves.of(rb.trace), rb.controller, rb.events)
             png = w.finish(_name(run), metrics, tmp_path / label / "report.png")
+        # A child draws with a copy of itself on Linux ((c) on the other core): still the same pixels.
+        expected = {"one core": "here", "busy": "here", "killed": "here"}.get(
+            label, "child and its copy" if sys.platform.startswith("linux") else "child")
+        assert w.drawn_by == expected, label
         assert np.array_equal(_pixels(png), reference), label
         assert multiprocessing.active_children() == []
 

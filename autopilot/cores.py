@@ -1,0 +1,17 @@
+"""The cores this process may run on: how many workers a log read or a drawing process can have.
+
+A module of its own, importing nothing, so that ``rov-sim report`` asks it before it imports numpy
+and the log package (sim/report_worker.py).
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def available_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the system has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
