@@ -36,11 +36,10 @@ import numpy as np
 from autopilot.core.allocation import Allocation
 from autopilot.core.trajectory import Trajectory
 from autopilot.opening import UsageError, load
-from autopilot.vocabulary.params import defaults
+from autopilot.vocabulary.params import CONTROLLER_CHOICES, defaults
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_MISSION, TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
 from sim import metrics as metrics_mod
 from sim.report import Curves
-from sim.scenario import CONTROLLERS, Scenario
 
 if TYPE_CHECKING:
     from autopilot.log import Run
@@ -50,7 +49,7 @@ if TYPE_CHECKING:
 
 #: The simulator's disturbance events on /log (sim.runner): "sim: LABEL at t = T s".
 _EVENT = re.compile(r"^sim: (?P<label>.+) at t = (?P<t>[-+0-9.eE]+) s$")
-_CONTROLLER_NAMES = {v: k for k, v in CONTROLLERS.items()}
+_CONTROLLER_NAMES = {code: name.lower() for code, name in CONTROLLER_CHOICES}  # (sim.scenario's names)
 #: What a report reads of a log (the MAVLink traffic of a vehicle log is not needed).
 REPORT_TOPICS = (TOPIC_TICK, TOPIC_TRUTH, TOPIC_PARAMS, TOPIC_MISSION, TOPIC_LOG)
 
@@ -184,6 +183,8 @@ def result_from_log(run: Run) -> LogReport:
     rb = _rebuild(run)
     m = _metrics(run, rb)
     md = run.metadata
+    from sim.scenario import Scenario
+
     scenario = Scenario(name=_name(run), source=str(md.get("scenario_file") or run.path), description="",
                         duration_s=m["sim_s"], seed=int(md.get("seed") or 0), controller=rb.controller,
                         start_depth_m=float(rb.trace.ref[0]), waypoints=rb.waypoints, params=rb.params)

@@ -21,6 +21,7 @@ import os
 import signal
 import sys
 import threading
+import time
 import traceback
 from collections.abc import Mapping, Sequence
 from multiprocessing.connection import Connection
@@ -192,28 +193,30 @@ def core_is_free(cores: int, others: float) -> bool:
     return cores >= 2 and others < cores - 1.5
 
 
-def others_running() -> float:
-    """Processes running beside this one: the larger of now and the last minute's average.
+def others_running(samples: int = 10, interval_s: float = 0.002) -> float:
+    """Processes running beside this one now: the mean of ``samples`` counts, ``interval_s`` apart.
 
-    Now: Linux's ``procs_running`` (/proc/stat, this process included); the average: the 1-minute
-    load average (the commands run just before, as a benchmark's, included: it lags). Either alone
-    misjudged the shared machine: the average says "free" a minute after the others started, a
-    snapshot misses a process that has just blocked for a moment.
+    Linux's ``procs_running`` (/proc/stat, this process excluded), counted over 20 ms: a process
+    that computes is counted in nearly every sample, one that waits on I/O or sleeps in as many
+    as it runs, so the mean is how many cores the others take. The load average (elsewhere) lags
+    by a minute both ways: it said "busy" for a minute after a benchmark's own previous command,
+    and "free" a minute after the others had started.
     """
-    now = 0.0
-    try:
-        with open("/proc/stat", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("procs_running "):
-                    now = float(line.split()[1]) - 1.0
-                    break
-    except OSError:  # not Linux
-        pass
-    try:
-        average = os.getloadavg()[0] - 1.0
-    except (AttributeError, OSError):  # pragma: no cover - no load average (Windows)
-        average = 0.0
-    return max(now, average, 0.0)
+    counts: list[float] = []
+    for k in range(max(1, samples)):
+        if k:
+            time.sleep(interval_s)
+        try:
+            with open("/proc/stat", encoding="ascii") as fh:
+                counts.extend(float(line.split()[1]) - 1.0 for line in fh if line.startswith("procs_running "))
+        except OSError:  # not Linux: the load average is what there is
+            break
+    if not counts:
+        try:
+            return max(os.getloadavg()[0] - 1.0, 0.0)
+        except (AttributeError, OSError):  # pragma: no cover - no load average (Windows)
+            return 0.0
+    return max(sum(counts) / len(counts), 0.0)
 
 
 class ReportWorker:

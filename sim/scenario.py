@@ -46,7 +46,8 @@ from sim.disturbances import Attitude, BuoyancyStep, Current, DisturbanceSchedul
 from sim.sensor import FAULT_KINDS, SensorFault
 from sim.vehicle import AC_ROV, AC_ROV_SENSOR, DepthSensor, Vehicle
 
-CONTROLLERS = {"pid": 0, "l1": 1, "extended": 2}
+#: Controller names of a scenario, and their CTL_TYPE values (the vocabulary's choices).
+CONTROLLERS = {name.lower(): code for code, name in vocab.CONTROLLER_CHOICES}
 
 
 class ScenarioError(ValueError):

@@ -270,6 +270,15 @@ def test_a_child_only_where_a_core_is_free_for_it() -> None:
     assert core_is_free(2, 0.0) and core_is_free(8, 5.0)  # a quiet laptop, a busy workstation
     assert not core_is_free(2, 1.0) and not core_is_free(2, 0.6) and not core_is_free(1, 0.0)
     assert others_running() >= 0.0
+    if sys.platform.startswith("linux"):  # a process computing beside this one is counted (runnable throughout)
+        hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        try:
+            time.sleep(0.3)  # (its start-up done)
+            assert others_running() >= 0.9
+            assert not core_is_free(2, others_running())
+        finally:
+            hog.kill()
+            hog.wait()
 
 
 def test_no_drawing_process_outlives_the_command(step_run: Path, tmp_path: Path,
