@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import select
 import signal
 import sys
 import threading
@@ -34,6 +35,8 @@ if TYPE_CHECKING:
 
 #: How long the parent waits for the child to draw and write the PNG once it has everything.
 DRAW_TIMEOUT_S = 120.0
+#: How long the child waits for its copy's panel (c) (one draw: about 0.3 s) before drawing it itself.
+LOWER_TIMEOUT_S = 30.0
 
 
 def _context(method: str | None = None) -> Any:
@@ -132,17 +135,35 @@ class LowerPart:
         os.close(write_fd)
         return cls(pid, read_fd)
 
-    def rows(self, fig: Any) -> Any:
-        """The copy's rows, or None if it drew above the join or did not finish (it has ended either way)."""
-        with open(self._fd, "rb", closefd=True) as pipe:
-            data = pipe.read()
-        self._reap(kill=False)
+    def rows(self, fig: Any, timeout_s: float | None = None) -> Any:
+        """The copy's rows, or None if it drew above the join or did not finish within ``timeout_s``.
+
+        The copy has ended either way (killed if it was late: a stopped copy must not outlive
+        this process). ``timeout_s``: default :data:`LOWER_TIMEOUT_S`.
+        """
         import numpy as np
 
         shape = fig.pixels()[fig.join_row():].shape
-        if len(data) != int(np.prod(shape)):
+        size = int(np.prod(shape))
+        deadline = time.monotonic() + (LOWER_TIMEOUT_S if timeout_s is None else timeout_s)
+        data = bytearray()
+        late = False
+        try:
+            while len(data) <= size:  # (to the end of the pipe, and not beyond what fits)
+                left = deadline - time.monotonic()
+                if left <= 0 or not select.select([self._fd], [], [], left)[0]:
+                    late = True
+                    break
+                piece = os.read(self._fd, min(1 << 20, size + 1 - len(data)))
+                if not piece:
+                    break
+                data += piece
+        finally:
+            os.close(self._fd)
+            self._reap(kill=late)
+        if late or len(data) != size:
             return None
-        return np.frombuffer(data, dtype=np.uint8).reshape(shape)
+        return np.frombuffer(bytes(data), dtype=np.uint8).reshape(shape)
 
     def _reap(self, *, kill: bool) -> None:
         if self._pid is None:

@@ -3,6 +3,7 @@ titles, the same pixels whichever process drew them, and no process left behind.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import os
@@ -214,6 +215,35 @@ def test_parts_that_would_overlap_are_not_joined_and_the_figure_is_drawn_whole(s
         reference.titles("hold-5min", "extended", {"settling_time_s": 1.5, "holding_thrust_n": 1.21})
         reference.figure.savefig(tmp_path / "savefig.png", dpi=report.DPI)
         assert np.array_equal(_drawn(fig, tmp_path, "fig"), _pixels(tmp_path / "savefig.png")), where
+
+
+def test_the_copys_part_is_taken_only_whole_and_a_late_copy_is_ended(spikes: Path) -> None:
+    """What the drawing process accepts from its copy (here a process writing bytes on the same pipe)."""
+    from sim.logtools import _rebuild, load
+    from sim.report_worker import LowerPart
+
+    fig = _fig8(report.Curves.of(_rebuild(load(spikes)).trace), titles=False)
+    fig.draw()
+    size = fig.pixels()[fig.join_row():].size
+    for label, sent, wait in (("whole", size, 30.0), ("too much", size + 100, 30.0), ("cut short", size // 2, 30.0),
+                              ("late", 0, 0.5)):
+        read_fd, write_fd = os.pipe()
+        code = (f"import os, time; os.write({write_fd}, bytes([255]) * {sent}) if {sent} else None; "
+                f"time.sleep(0 if {sent} else 60)")
+        copy = subprocess.Popen([sys.executable, "-c", code], pass_fds=(write_fd,))
+        os.close(write_fd)
+        try:
+            rows = LowerPart(copy.pid, read_fd).rows(fig, timeout_s=wait)
+            assert (rows is not None) == (label == "whole"), label
+            if rows is not None:
+                assert rows.shape == fig.pixels()[fig.join_row():].shape and (rows == 255).all()
+            with pytest.raises(ProcessLookupError):  # ended and reaped, whatever it did (the late one killed)
+                os.kill(copy.pid, 0)
+        finally:  # (should the code under test have left it running: ours to end)
+            with contextlib.suppress(ChildProcessError):
+                if os.waitpid(copy.pid, os.WNOHANG) == (0, 0):
+                    os.kill(copy.pid, signal.SIGKILL)
+                    os.waitpid(copy.pid, 0)
 
 
 def test_the_same_pixels_from_a_forked_child_a_spawned_one_and_this_process(spikes: Path,
