@@ -43,6 +43,10 @@ sys.path.insert(0, str(ROOT))
 
 PY = sys.executable
 ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+# The commands are timed as a user's Python runs them: with its bytecode cache (__pycache__, ignored
+# by git). PYTHONDONTWRITEBYTECODE, set on some machines, would have every command compile every
+# module it imports again (0.1-0.2 s a command here, more for the commands that import more).
+ENV.pop("PYTHONDONTWRITEBYTECODE", None)
 
 
 def make_logs(out: Path, seconds: float) -> tuple[Path, Path]:
@@ -112,13 +116,18 @@ def best(f: Any, repeat: int) -> float:
     return min(f() for _ in range(repeat))
 
 
-def rounds_of(figures: dict[str, Any], repeat: int) -> dict[str, float]:
-    """Each figure's best over ``repeat`` rounds, every round measuring each figure once in turn."""
+def rounds(figures: dict[str, Any], repeat: int) -> dict[str, list[float]]:
+    """Each figure ``repeat`` times, every round measuring each figure once in turn."""
     out: dict[str, list[float]] = {k: [] for k in figures}
     for _ in range(repeat):
         for k, f in figures.items():
             out[k].append(f())
-    return {k: min(v) for k, v in out.items()}
+    return out
+
+
+def rounds_of(figures: dict[str, Any], repeat: int) -> dict[str, float]:
+    """Each figure's best over ``repeat`` rounds (:func:`rounds`)."""
+    return {k: min(v) for k, v in rounds(figures, repeat).items()}
 
 
 def timed_load(path: Path, **kw: Any) -> float:
@@ -233,7 +242,7 @@ def gcs(path: Path, seeks: int) -> dict[str, Any]:
 
 
 def command(args: list[str], root: Path | None = None) -> float:
-    env = ENV if root is None else {**os.environ, "PYTHONPATH": str(root.resolve())}
+    env = ENV if root is None else {**ENV, "PYTHONPATH": str(root.resolve())}
     t0 = time.perf_counter()
     subprocess.run([PY, *args], env=env, check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - t0
@@ -357,7 +366,7 @@ def section_commands(long_log: Path, minute: Path, repeat: int, baseline: Path |
             "report_base": lambda: command(["-m", "sim.cli", "report", str(long_log), "--out", tmp], baseline),
             "report1_base": lambda: command(["-m", "sim.cli", "report", str(minute), "--out", tmp], baseline),
         }
-        r = rounds_of({**before,
+        every = rounds({**before,
             "load": lambda: command(["-c", f"from autopilot.log import load_run; load_run({str(long_log)!r})"]),
             "replay": lambda: command(["-m", "autopilot.cli", "replay", str(long_log)]),
             "report": lambda: command(["-m", "sim.cli", "report", str(long_log), "--out", tmp]),
@@ -366,6 +375,11 @@ def section_commands(long_log: Path, minute: Path, repeat: int, baseline: Path |
             "steps": lambda: float(subprocess.run([PY, "-c", _STEPS_CHILD, str(n_ticks)], env=ENV, check=True,
                                                   capture_output=True, text=True).stdout),
         }, repeat)
+    r = {k: min(v) for k, v in every.items()}
+    # The ratio of each round (measured within a few seconds of each other), then their median: on
+    # a shared machine the best of each alone may come from different moments.
+    per_round = {k: statistics.median(a / b for a, b in zip(every[k], every["load"], strict=True))
+                 for k in every if k != "steps"}
     load_cmd, rep, report = r["load"], r["replay"], r["report"]
     print(f"   load_run (python -c): {load_cmd:.2f} s")
     print(f"   rov-autopilot replay: {rep:.2f} s = {rep / load_cmd:.2f}x load_run (one minute: {r['replay1']:.2f} s)")
@@ -376,6 +390,9 @@ def section_commands(long_log: Path, minute: Path, repeat: int, baseline: Path |
     if baseline is not None:
         print(f"     the same of {baseline}: {r['report_base']:.2f} s = {r['report_base'] / load_cmd:.2f}x load_run "
               f"(one minute: {r['report1_base']:.2f} s)")
+    print("   median over the rounds of each round's ratio to its load_run: replay "
+          f"{per_round['replay']:.2f}x, report {per_round['report']:.2f}x"
+          + (f", report of {baseline} {per_round['report_base']:.2f}x" if baseline is not None else ""))
 
 
 if __name__ == "__main__":

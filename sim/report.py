@@ -157,6 +157,8 @@ class Fig8:
         self._canvas = cast("FigureCanvasAgg", fig.canvas)
         a, b, c = self.axes = fig.subplots(3, 1, sharex=True)
         _depth_axis(a)
+        for ax in (a, b):  # depths and forces read as they are ("10.001", not "0.001" and "+1e1" above)
+            ax.ticklabel_format(axis="y", useOffset=False)
         a.text(0.005, 0.02, "(a) depth", transform=a.transAxes, fontsize=9)
         b.set_ylabel("force (N)")
         b.grid(True, alpha=0.3)
@@ -215,10 +217,27 @@ class Fig8:
             ax.set_visible(False)
         try:
             self._canvas.draw()
+            if self._offset_above():  # (known once the ticks are formatted, by a draw)
+                self._canvas.draw()
         finally:
             for ax in hidden:
                 ax.set_visible(True)
         self._drawn = frozenset(i for i, ax in enumerate(self.axes) if ax not in hidden)
+
+    def _offset_above(self) -> bool:
+        """After a draw: whether (a) or (b) shows a y offset text (``1e−7``) where its title's fixed place is.
+
+        Then that title is placed by matplotlib again (over the offset text), which a fixed place
+        cannot do: True when that was needed, and the figure must be drawn again.
+        """
+        moved = False
+        for ax in self.axes[:2]:
+            offset = ax.yaxis.get_offset_text()
+            if ax.get_visible() and offset.get_visible() and offset.get_text() and ax.get_title() \
+                    and getattr(ax, "_autotitlepos", True) is False:
+                ax._autotitlepos = True  # (matplotlib's own placement)
+                moved = True
+        return moved
 
     def pixels(self) -> np.ndarray:
         """The canvas as drawn: rows × columns × RGBA, top row first (a view: :meth:`join` writes it)."""

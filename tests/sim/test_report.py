@@ -217,6 +217,40 @@ def test_parts_that_would_overlap_are_not_joined_and_the_figure_is_drawn_whole(s
         assert np.array_equal(_drawn(fig, tmp_path, "fig"), _pixels(tmp_path / "savefig.png")), where
 
 
+def test_a_title_is_drawn_clear_of_an_axis_multiplier_and_depths_read_as_they_are(tmp_path: Path) -> None:
+    """Depths of 0.1 µm get an axis multiplier ("1e−7") above panel (a), under its long title's fixed
+    place: the title is then placed clear of it, as matplotlib places it. Depths of 10.000-10.001 m
+    are labelled so, not as offsets from "+1e1"."""
+    t = np.linspace(0.0, 60.0, 6001)
+    wave = np.sin(t)
+
+    def figure(depth: np.ndarray, staged: bool) -> report.Fig8:
+        lines = {"ref": (t, depth), "depth": (t, depth), "thrust1": (t, wave), "thrust2": (t, wave),
+                 "theta_hat": (t, wave), "sigma_hat": (t, -wave)}
+        fig = report.Fig8()
+        fig.curves(report.Curves(lines), "extended", [])
+        if staged:  # titles drawn onto a drawn figure, as the drawing process does
+            fig.draw()
+        fig.titles("a surface hold of the tethered vehicle at the harbour wall, second attempt", "extended",
+                   {"settling_time_s": 1.5, "rms_error_ramps_m": 0.0042, "lag_s": 0.12, "holding_thrust_n": 1.2})
+        fig.save(tmp_path / "r.png")
+        return fig
+
+    for staged in (False, True):
+        fig = figure(1e-7 * wave, staged)
+        a = fig.axes[0]
+        renderer = fig.figure.canvas.get_renderer()  # type: ignore[attr-defined]
+        offset = a.yaxis.get_offset_text()
+        assert offset.get_text()  # (the case in point)
+        title, multiplier = a.title.get_window_extent(renderer), offset.get_window_extent(renderer)
+        assert title.x0 < multiplier.x1  # the title is wide enough to reach over it
+        assert title.y0 >= multiplier.y1 - 1, staged  # and drawn above it
+        fig = figure(10.0 + 0.001 * wave, staged)
+        assert not fig.axes[0].yaxis.get_offset_text().get_text()
+        labels = [tick.get_text() for tick in fig.axes[0].get_yticklabels() if tick.get_text()]
+        assert labels and all(9.99 < float(label.replace("\u2212", "-")) < 10.01 for label in labels), labels
+
+
 def test_the_copys_part_is_taken_only_whole_and_a_late_copy_is_ended(spikes: Path) -> None:
     """What the drawing process accepts from its copy (here a process writing bytes on the same pipe)."""
     from sim.logtools import _rebuild, load
