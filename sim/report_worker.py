@@ -122,10 +122,13 @@ class LowerPart:
         """A copy drawing ``fig``'s panel (c), or None where processes cannot be forked (not Linux)."""
         if not sys.platform.startswith("linux"):  # (fork is Linux's start method here; elsewhere unsafe)
             return contextlib.nullcontext()
-        read_fd, write_fd = os.pipe()
+        try:
+            read_fd, write_fd = os.pipe()
+        except OSError:  # (no descriptors to be had: this one draws everything)
+            return contextlib.nullcontext()
         try:
             pid = os.fork()
-        except OSError:  # (no process to be had: this one draws everything)
+        except OSError:  # (no process to be had)
             os.close(read_fd)
             os.close(write_fd)
             return contextlib.nullcontext()
@@ -171,7 +174,8 @@ class LowerPart:
         if kill:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(self._pid, signal.SIGKILL)
-        os.waitpid(self._pid, 0)
+        with contextlib.suppress(ChildProcessError):  # (reaped already: SIGCHLD ignored)
+            os.waitpid(self._pid, 0)
         self._pid = None
 
     def __enter__(self) -> LowerPart:
