@@ -309,6 +309,33 @@ def test_the_same_pixels_from_a_forked_child_a_spawned_one_and_this_process(spik
         assert multiprocessing.active_children() == []
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the copy is forked on Linux only")
+def test_a_child_that_cannot_have_its_copy_draws_the_figure_whole(spikes: Path, tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    import sim.report_worker
+
+    class NoPipes:  # the child's `os`, as on a system out of descriptors
+        def __getattr__(self, name: str) -> object:
+            return getattr(os, name)
+
+        def pipe(self) -> tuple[int, int]:
+            raise OSError(24, "Too many open files")
+
+    from sim.logtools import _metrics, _name, _rebuild, load
+
+    run = load(spikes)
+    rb = _rebuild(run)
+    assert report_main([str(spikes), "--out", str(tmp_path / "command")]) == 0
+    monkeypatch.setattr(sim.report_worker, "os", NoPipes())
+    with ReportWorker.start(cores=2, others=0.0) as w:  # (forked: the child has the patched module)
+        assert w.child is not None
+        w.curves(report.Curves.of(rb.trace), rb.controller, rb.events)
+        png = w.finish(_name(run), _metrics(run, rb), tmp_path / "report.png")
+    assert w.drawn_by == "child"
+    assert np.array_equal(_pixels(png), _pixels(tmp_path / "command" / "report.png"))
+    assert multiprocessing.active_children() == []
+
+
 def test_a_stalled_child_does_not_wedge_the_report(spikes: Path, tmp_path: Path,
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     import sim.report_worker
