@@ -579,6 +579,7 @@ class ReplaySource(TelemetrySource, Playback):
         self._loader: threading.Thread | None = None
         self._loaded = threading.Event()
         self._load_error = ""
+        self._woken = threading.Event()  # a jump: the playback thread answers it now, not at its next period
 
     # --- Playback (UI thread) ----------------------------------------------------------------
 
@@ -612,12 +613,14 @@ class ReplaySource(TelemetrySource, Playback):
         with self._lock:
             self._position = min(max(0.0, float(t)), self.duration)
             self._jumped = True
+        self._woken.set()
 
     def step(self, seconds: float) -> None:
         with self._lock:
             self._playing = False
             self._position = min(max(0.0, self._position + seconds), self.duration)
             self._jumped = True
+        self._woken.set()
 
     @property
     def loaded(self) -> bool:
@@ -670,7 +673,8 @@ class ReplaySource(TelemetrySource, Playback):
         was_complete = data.complete
         wall = time.monotonic()
         while not self._stop.is_set():
-            self._stop.wait(PLAYBACK_PERIOD)
+            self._woken.wait(PLAYBACK_PERIOD)
+            self._woken.clear()
             now = time.monotonic()
             with self._lock:
                 if self._playing:
