@@ -118,7 +118,9 @@ def run(scenario: Scenario, controller: str | None = None, *, params: Mapping[st
     inp = ControlInputs(0.0, 0.0)
     measure, sample, step, wstep = world.measure, traj.sample, ctl.step, world.step
     attitude = schedule.attitude.moving
-    t0_ns = time.time_ns()
+    # Log time is the logger's start plus simulated time: t_sim = 0 is where the log starts (its
+    # metadata's start_time_ns), however long the set-up took after the logger was opened.
+    t0_ns = int(getattr(logger, "start_time_ns", 0) or time.time_ns())
     if logger is not None:
         _log_start(logger, scenario, name, p, traj, t0_ns)
     wall0 = time.perf_counter()

@@ -78,6 +78,19 @@ def test_a_logged_run_reads_back_tick_for_tick(tmp_path):
     assert any("impact" in e.message for e in log.events)
 
 
+def test_a_logged_run_starts_where_its_log_starts_however_long_the_set_up(tmp_path):
+    """Log time = the log's start + t_sim: a replay's time axis puts the run's first tick at 0 s,
+    even when the run began a while after the logger was opened (a loaded machine, imports)."""
+    path = tmp_path / "run.mcap"
+    with RunLogger(path=path, threaded=False, scenario=SHORT.name) as logger:
+        time.sleep(0.3)  # (set-up between opening the log and the first tick)
+        runner.run(SHORT, "extended", logger=logger)
+    log = load_run(path)
+    ticks = log.topic(TOPIC_TICK)
+    offsets = (ticks.log_time_ns - log.start_time_ns) / 1e9
+    np.testing.assert_allclose(offsets, ticks["t_sim"], atol=1e-6)
+
+
 def test_realtime_pacing_takes_the_simulated_time_on_the_wall_clock():
     sc = scenario.parse("duration_s = 0.3\n[trajectory]\n[[trajectory.waypoint]]\ndepth_m = 0.1\nramp_s = 1.0\n",
                         "rt.toml")
