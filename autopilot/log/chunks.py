@@ -299,6 +299,7 @@ def _decode_group(fd: int, infos: Sequence[ChunkInfo], specs: dict[int, tuple[st
     datas: list[bytes] = []
     good: list[ChunkInfo] = []
     found: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+    damaged: dict[int, str] = {}  # chunk offset → what is wrong: named in file order, as one by one does
     base = 0
     for info in infos:
         try:
@@ -308,7 +309,7 @@ def _decode_group(fd: int, infos: Sequence[ChunkInfo], specs: dict[int, tuple[st
                 if offs.size and (int(offs.min()) < 0 or int(offs.max()) + _MESSAGE_DATA > len(data)):
                     raise ChunkError(f"chunk at byte {info.offset}: message index points outside the chunk")
         except ChunkError as exc:
-            result.errors.append(str(exc))
+            damaged[info.offset] = str(exc)
             continue
         finally:
             result.done_chunks += 1
@@ -329,7 +330,8 @@ def _decode_group(fd: int, infos: Sequence[ChunkInfo], specs: dict[int, tuple[st
             try:
                 decode_chunk(fd, info, specs, start, end, result, cdr_defs)
             except ChunkError as exc:
-                result.errors.append(str(exc))
+                damaged[info.offset] = str(exc)
+    result.errors.extend(damaged[at] for at in sorted(damaged))
 
 
 def _decode_located(data: bytes, located: Mapping[int, tuple[np.ndarray, np.ndarray]],

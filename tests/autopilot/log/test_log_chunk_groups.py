@@ -64,6 +64,27 @@ def test_a_damaged_message_index_in_a_group_costs_only_its_chunk(log: Path, tmp_
         assert np.isin(np.arange(N), ticks["tick"]).sum() == N - in_victim
 
 
+def test_damaged_chunks_of_a_group_are_named_in_file_order(log: Path, tmp_path: Path,  # noqa: F811
+                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """A chunk whose message index is wrong (found only when the group is decoded one by one) before
+    a chunk whose records are damaged (found at once): the note names the first in the file, grouped or not."""
+    index = read_index(log)
+    tick_cid = next(c.id for c in index.channels.values() if c.topic == TOPIC_TICK)
+    early, late = index.chunks[7], index.chunks[9]
+    data = bytearray(log.read_bytes())
+    struct.pack_into("<Q", data, early.index_offsets[tick_cid] + 1 + 8 + 2 + 4 + 16 + 8, 1)
+    data[late.offset + late.length - 10] ^= 0xFF  # in its compressed records
+    bad = tmp_path / "two-damaged.mcap"
+    bad.write_bytes(bytes(data))
+    notes = []
+    for grouped in (True, False):
+        if not grouped:
+            _ungrouped(monkeypatch)
+        notes.append(load_run(bad, workers=1).note)
+    assert notes[0] == notes[1]
+    assert f"2 damaged chunk(s) skipped (first: chunk at byte {early.offset}:" in notes[0]
+
+
 @settings(max_examples=40, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(damage=st.lists(st.tuples(st.one_of(st.floats(0.0, 1.0), st.floats(0.9, 1.0)), st.integers(0, 255)),
