@@ -30,6 +30,7 @@ FULL = [
     ["bench_storm.py"],
     ["bench_gcs_receive.py", "--rounds", "5"],
     ["bench_bridge.py"],
+    ["bench_drift.py"],
 ]
 QUICK = [
     ["bench_sim.py", "--runs", "200", "--scalar-runs", "4", "--repeat", "2"],
@@ -46,6 +47,7 @@ QUICK = [
     ["bench_storm.py", "--frames", "10000", "--quiet", "10", "--after", "5"],
     ["bench_gcs_receive.py", "--frames", "5000", "--storm", "10000", "--rounds", "3"],
     ["bench_bridge.py", "--quick"],
+    ["bench_drift.py", "--quick", "--runs", "8", "--hold", "150"],
 ]
 
 
