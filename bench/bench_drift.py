@@ -10,8 +10,9 @@ Not a speed benchmark: it prints the measurements behind the "Drift of θ̂, σ�
    fit over the hold after t = 30 s, per hour, mean ± standard error over the runs), the total
    estimated force θ̂‖η‖∞ + σ̂, and the rms depth error. Variants: sensor noise (off, halved, doubled),
    adaptation law (implicit / explicit Euler) and Γ, and where the regressor n = ‖η‖∞ comes from (the
-   observer as in the paper; the true state; the reference; the last tick's; the raw reading). The
-   regressor variants swap n inside the adaptation step only (an experiment, not a controller option).
+   observer as in the paper; the true state; the reference; the last tick's; the raw reading), and the
+   hold depth. The regressor variants swap n inside the adaptation step only (an experiment, not a
+   controller option).
 2. Consequence. A 0.5 → 1.0 m step (at WP_RATE_MAX) and a 0.5 → 2.0 m step after θ̂ was put at 10, 19
    and 20 (the bound) along the drift direction (σ̂ moved by −0.5 times as much, so θ̂·0.5 + σ̂ is
    unchanged: the state hours of drift leave, since nothing else in the controller depends on θ̂, σ̂
@@ -52,7 +53,8 @@ class _SwappedRegressor(L1Adaptive):
         return super()._adapt(z, w, n)
 
 
-def _scenario(hold_s: float, sensor: str = "", change_to: float | None = None) -> scenario.Scenario:
+def _scenario(hold_s: float, sensor: str = "", change_to: float | None = None,
+              depth: float = HOLD) -> scenario.Scenario:
     change = (f"[[trajectory.waypoint]]\ndepth_m = {change_to}\nrate_m_s = 0.5\nhold_s = 40.0\n"
               if change_to is not None else "")
     return scenario.parse(f"""
@@ -62,7 +64,7 @@ controller = "extended"
 [trajectory]
 start_depth_m = 0.0
 [[trajectory.waypoint]]
-depth_m = {HOLD}
+depth_m = {depth}
 rate_m_s = 0.5
 hold_s = {hold_s}
 {change}
@@ -90,7 +92,7 @@ def _fly(sc: scenario.Scenario, seeds: list[int], params: Mapping[str, float] | 
     world.reset(seeds)
     plant = world.plant
     inp = ControlInputs(np.zeros(n), 0.0)
-    rec = {k: np.empty((n_ticks, n)) for k in ("z", "r", "force", "theta", "sigma", "total")}
+    rec = {k: np.empty((n_ticks, n)) for k in ("z", "r", "force", "theta", "sigma", "n", "total")}
     held = np.zeros(n)
     for k in range(n_ticks):
         t = k * h
@@ -110,7 +112,8 @@ def _fly(sc: scenario.Scenario, seeds: list[int], params: Mapping[str, float] | 
         out = ctl.step(inp)
         rec["z"][k], rec["r"][k], rec["force"][k] = plant.z, r, out.force
         rec["theta"][k], rec["sigma"][k] = out.theta_hat, out.sigma_hat
-        rec["total"][k] = out.theta_hat * np.maximum(abs(out.z_obs), abs(out.w_obs)) + out.sigma_hat
+        rec["n"][k] = np.maximum(abs(out.z_obs), abs(out.w_obs))
+        rec["total"][k] = out.theta_hat * rec["n"][k] + out.sigma_hat
         world.step((out.volts1, out.volts2), h)
     rec["t"] = np.arange(n_ticks) * h
     return rec
@@ -130,17 +133,22 @@ CAUSES: list[tuple[str, dict[str, Any]]] = [
     ("regressor from the reference max(|r|,|ṙ|)", {"regressor": "reference"}),
     ("regressor from the last tick's ‖η‖∞", {"regressor": "last tick"}),
     ("regressor from the raw reading |y|", {"regressor": "raw reading"}),
+    ("hold at 0.25 m", {"depth": 0.25}),
+    ("hold at 1 m", {"depth": 1.0}),
+    ("hold at 2 m", {"depth": 2.0}),
+    ("hold at 5 m", {"depth": 5.0}),
 ]
 QUICK_CAUSES = (0, 1, 4, 6, 10)
 
 
 def cause(runs: int, hold_s: float, quick: bool) -> None:
-    print(f"1. drift in a {hold_s:g} s hold at {HOLD} m, {runs} runs each (fit after t = 30 s)")
+    print(f"1. drift in a {hold_s:g} s hold at {HOLD} m (unless said), {runs} runs each (fit after t = 30 s)")
     seeds = list(range(100, 100 + runs))
     for i, (name, kw) in enumerate(CAUSES):
         if quick and i not in QUICK_CAUSES:
             continue
-        rec = _fly(_scenario(hold_s, kw.get("sensor", "")), seeds, kw.get("params"), kw.get("regressor", "observer"))
+        sc = _scenario(hold_s, kw.get("sensor", ""), depth=kw.get("depth", HOLD))
+        rec = _fly(sc, seeds, kw.get("params"), kw.get("regressor", "observer"))
         m = rec["t"] >= 30.0
         t = rec["t"][m]
         th = np.polyfit(t, rec["theta"][m], 1)[0] * 3600.0
