@@ -17,6 +17,9 @@ Not a speed benchmark: it prints the measurements behind the "Drift of θ̂, σ�
    and 20 (the bound) along the drift direction (σ̂ moved by −0.5 times as much, so θ̂·0.5 + σ̂ is
    unchanged: the state hours of drift leave, since nothing else in the controller depends on θ̂, σ̂
    but through θ̂n + σ̂), against a fresh start on the same sensor noise.
+3. The real thing (``--real-hours``, one vehicle on floats): a hold of that many hours at 0.5 m, then
+   the 0.5 → 1.0 m step, against the same step after a 10-minute hold (other noise: compare the figures
+   with the spread between seeds, not bit for bit). About 8 s of wall time per simulated hour.
 """
 
 from __future__ import annotations
@@ -179,15 +182,52 @@ def consequence(quick: bool) -> None:
                   f"θ̂ max {rec['theta'][after, j].max():6.2f}, at the end {rec['theta'][-1, j]:6.2f}", flush=True)
 
 
+def real_hold(hours: float, seeds: list[int]) -> None:
+    print(f"3. a real {hours:g} h hold at {HOLD} m, then a step {HOLD} → 1.0 m at 0.5 m/s (one vehicle, floats)")
+    for hold_s in (600.0, hours * 3600.0):
+        for seed in seeds:
+            sc = _scenario(hold_s, change_to=1.0)
+            ctl = DepthController(sc.controller_params())
+            h = ctl.dt
+            n_ticks = round(sc.duration_s / h)
+            traj = Trajectory(sc.waypoints, sc.start_depth_m)
+            world = make_world(sc)
+            world.reset(seed)
+            inp = ControlInputs(0.0, 0.0)
+            t_step = hold_s + 1.0
+            k_keep = round((t_step - 60.0) / h)
+            kept, theta_max = [], -np.inf
+            for k in range(n_ticks):
+                inp.depth = world.measure()
+                inp.ref, inp.ref_rate = traj.sample(k * h)
+                out = ctl.step(inp)
+                theta_max = max(theta_max, out.theta_hat)
+                if k >= k_keep:
+                    n_eta = max(abs(out.z_obs), abs(out.w_obs))
+                    kept.append((k * h, world.plant.z, inp.ref, out.force, out.theta_hat, out.sigma_hat,
+                                 out.theta_hat * n_eta + out.sigma_hat))
+                world.step((out.volts1, out.volts2), h)
+            t, z, r, f, th, sg, tot = np.array(kept).T
+            pre, chg = t < t_step, t >= t_step
+            e = z - r
+            print(f"   hold {hold_s / 3600:5.2f} h, seed {seed}: before the step θ̂ {th[pre].mean():6.2f} "
+                  f"(max over the hold {theta_max:5.2f}) σ̂ {sg[pre].mean():6.2f} θ̂‖η‖∞+σ̂ {tot[pre].mean():+.3f} N | "
+                  f"step: overshoot {100 * (z[chg].max() - 1.0):.2f} cm  "
+                  f"rms e {100 * np.sqrt((e[chg] ** 2).mean()):.3f} cm  peak |F| {abs(f[chg]).max():.2f} N", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=16, help="runs (sensor-noise seeds) per variant")
     ap.add_argument("--hold", type=float, default=300.0, help="hold length, s")
     ap.add_argument("--quick", action="store_true", help="fewer variants")
+    ap.add_argument("--real-hours", type=float, default=8.0, help="length of the real hold (0: skip it)")
     args = ap.parse_args()
     t0 = time.perf_counter()
     cause(args.runs, args.hold, args.quick)
     consequence(args.quick)
+    if args.real_hours > 0:
+        real_hold(args.real_hours, [7, 8])
     print(f"({time.perf_counter() - t0:.0f} s)")
 
 

@@ -47,7 +47,7 @@ QUICK = [
     ["bench_storm.py", "--frames", "10000", "--quiet", "10", "--after", "5"],
     ["bench_gcs_receive.py", "--frames", "5000", "--storm", "10000", "--rounds", "3"],
     ["bench_bridge.py", "--quick"],
-    ["bench_drift.py", "--quick", "--runs", "8", "--hold", "150"],
+    ["bench_drift.py", "--quick", "--runs", "8", "--hold", "150", "--real-hours", "0"],
 ]
 
 
