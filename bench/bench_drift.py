@@ -2,7 +2,7 @@
 
     python bench/bench_drift.py [--runs 16] [--hold 300] [--quick]
 
-Not a speed benchmark: it prints the measurements behind the "Drift of θ̂, σ̂ in a hold" section.
+Not a speed benchmark: it prints the measurements behind the "Drift of θ̂, σ̂ in a long hold" section.
 
 1. Cause. The shipped ``step`` scenario (surface → 0.5 m, then hold), ``--runs`` vehicles at once on
    the batch simulator (the same plant, sensor and DepthController code as ``rov-sim run``), each with

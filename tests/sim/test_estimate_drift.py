@@ -1,4 +1,4 @@
-"""The slow drift of θ̂, σ̂ in a long depth hold (docs/controller-discrete.md, "Drift of θ̂, σ̂ in a hold").
+"""The slow drift of θ̂, σ̂ in a long depth hold (docs/controller-discrete.md, "Drift of θ̂, σ̂ in a long hold").
 
 In a still-water hold the regressor n = ‖η‖∞ is nearly constant, so only the total estimated force
 θ̂n + σ̂ is identifiable; the sensor noise carried by the observer's ẑ into n (correlated with the
