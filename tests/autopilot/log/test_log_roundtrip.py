@@ -127,6 +127,11 @@ def test_every_message_validates_against_the_schema_stored_in_the_file(run_write
             validator.validate(rec)
     kinds = {"float64": float, "int64": int, "bool": bool}
     decoded = {TOPIC_TICK: 0, TOPIC_TRUTH: 0}
+    vocabulary = {}  # the vocabulary's JSON schema of each topic, checked once (jsonschema.validate checks it per call)
+    for topic in decoded:
+        cls = jsonschema.validators.validator_for(TOPICS[topic].schema)
+        cls.check_schema(TOPICS[topic].schema)
+        vocabulary[topic] = cls(TOPICS[topic].schema)
     for topic, _t, payload in decoded_messages(path, decoded):
         declared = TOPICS[topic].fields
         assert list(payload) == [f.name for f in declared], topic
@@ -134,13 +139,13 @@ def test_every_message_validates_against_the_schema_stored_in_the_file(run_write
             v = payload[f.name]
             assert (v is None and f.type == "number") or type(v) is kinds[ROS2_TYPES[f.type]], (topic, f.name)
         # ... and the same payload validates against the vocabulary's JSON schema
-        jsonschema.validate(payload, TOPICS[topic].schema)
+        vocabulary[topic].validate(payload)
         decoded[topic] += 1
     assert decoded == {TOPIC_TICK: len(run.topic(TOPIC_TICK)), TOPIC_TRUTH: len(run.topic(TOPIC_TRUTH))}
     # A payload that breaks the schema is caught by the same validator (the check can fail).
     bad = dict(run.topic(TOPIC_TICK).records[0], mode="AUTO")
     with pytest.raises(jsonschema.ValidationError):
-        jsonschema.validate(bad, TOPICS[TOPIC_TICK].schema)
+        vocabulary[TOPIC_TICK].validate(bad)
 
 
 def test_raw_mavlink_frames_parse_back_to_the_logged_message(run_writer) -> None:
