@@ -53,9 +53,8 @@ def _end(proc: subprocess.Popen) -> None:
             proc.wait(timeout=10)
 
 
-@pytest.fixture
-def dask_cluster() -> Iterator[DaskCluster]:
-    """Scheduler and two single-thread workers, started for the test and all ended after it."""
+def _cluster() -> Iterator[DaskCluster]:
+    """Scheduler and two single-thread workers, all ended when the generator closes."""
     from distributed import Client
 
     port = free_port()
@@ -81,3 +80,24 @@ def dask_cluster() -> Iterator[DaskCluster]:
         for proc in [*cluster.workers, sched]:
             with contextlib.suppress(Exception):
                 _end(proc)
+
+
+@pytest.fixture
+def dask_cluster() -> Iterator[DaskCluster]:
+    """A cluster of the test's own, started for it and ended after it (the test may kill a worker)."""
+    yield from _cluster()
+
+
+@pytest.fixture(scope="session")
+def _shared_cluster() -> Iterator[DaskCluster]:
+    yield from _cluster()
+
+
+@pytest.fixture
+def shared_dask_cluster(_shared_cluster: DaskCluster) -> DaskCluster:
+    """One cluster for the tests that only submit work to it (each start costs about 5 s of three
+    processes): they must not kill or reconfigure it. Mark them ``xdist_group("dask-cluster")`` so
+    they share one worker's cluster; each checks here that every process of it still runs."""
+    procs = [_shared_cluster.scheduler, *_shared_cluster.workers]
+    assert all(p.poll() is None for p in procs), "a test before this one ended a process of the shared cluster"
+    return _shared_cluster

@@ -67,15 +67,16 @@ def test_campaign_on_a_real_cluster_survives_a_killed_worker_with_the_same_resul
 
 
 @pytest.mark.timeout(300)
-def test_batch_cli_on_a_scheduler_prints_the_same_table_as_in_process(dask_cluster, tmp_path, capsys):
+@pytest.mark.xdist_group("dask-cluster")
+def test_batch_cli_on_a_scheduler_prints_the_same_table_as_in_process(shared_dask_cluster, tmp_path, capsys):
     path = tmp_path / "short.toml"
     path.write_text(SHORT_TOML)
     common = ["batch", str(path), "--runs", "6", "--seed", "2", "--controller", "l1", "--chunk", "2"]
     assert cli.main([*common, "--workers", "1", "--out", str(tmp_path / "a")]) == 0
     local = capsys.readouterr().out
-    assert cli.main([*common, "--scheduler", dask_cluster.address, "--out", str(tmp_path / "b")]) == 0
+    assert cli.main([*common, "--scheduler", shared_dask_cluster.address, "--out", str(tmp_path / "b")]) == 0
     remote = capsys.readouterr().out
-    assert f"Dask scheduler {dask_cluster.address}" in remote
+    assert f"Dask scheduler {shared_dask_cluster.address}" in remote
     table = local.split("\n", 1)[1].rsplit("wrote", 1)[0]
     assert table == remote.split("\n", 1)[1].rsplit("wrote", 1)[0]
     assert (tmp_path / "a" / "batch.csv").read_text() == (tmp_path / "b" / "batch.csv").read_text()

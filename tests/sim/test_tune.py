@@ -26,7 +26,8 @@ VARY = "mass=0.3,damping=0.3,buoyancy=0.3"
 
 
 @pytest.mark.timeout(300)  # ~15 s of CPU; the bound is for a machine shared with other jobs
-def test_cli_tune_writes_parm_and_report_and_a_cluster_finds_the_same_gains(dask_cluster, tmp_path, capsys):
+@pytest.mark.xdist_group("dask-cluster")
+def test_cli_tune_writes_parm_and_report_and_a_cluster_finds_the_same_gains(shared_dask_cluster, tmp_path, capsys):
     path = tmp_path / "short-tune.toml"
     path.write_text(TOML)
     out = tmp_path / "tune"
@@ -55,7 +56,7 @@ def test_cli_tune_writes_parm_and_report_and_a_cluster_finds_the_same_gains(dask
     assert all(best["cost"] <= c["cost"] for c in report["history"] if c["feasible"])
 
     # Seeded: the same campaign on a real two-worker cluster returns the same gains and figures.
-    with campaign.Engine.open(dask_cluster.address) as eng:
+    with campaign.Engine.open(shared_dask_cluster.address) as eng:
         res = tune.tune(SHORT, n_plants=2, budget=7, seed=5, variation=Variation.parse(VARY), engine=eng)
     assert res.best.gains == pytest.approx(best["gains"], rel=0, abs=0)
     assert res.best.cost == best["cost"]
