@@ -56,6 +56,10 @@ def rewrite(src: Path, dst: Path, edit: Edit | None = None, *, metadata: dict[st
     return dst
 
 
+#: One xdist worker runs this module: its module fixtures (simulator and vehicle logs) are built once, not per worker.
+pytestmark = pytest.mark.xdist_group("test-replay")
+
+
 @pytest.fixture(scope="module")
 def sim_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("sim")

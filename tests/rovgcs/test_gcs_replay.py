@@ -20,6 +20,9 @@ from rovgcs.screens.parameters import ParametersScreen
 from sim.runner import run as run_scenario
 from sim.scenario import load as load_scenario
 
+#: One xdist worker runs this module: its module fixtures (the two logs) are built once, not once per worker.
+pytestmark = pytest.mark.xdist_group("test-gcs-replay")
+
 
 @pytest.fixture(scope="module")
 def step_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, float]]:

@@ -34,6 +34,10 @@ start_depth_m = 0.0
               for w in WAYPOINTS)
 
 
+#: One xdist worker runs this module: its module fixtures (the rov-sim run) are built once, not once per worker.
+pytestmark = pytest.mark.xdist_group("test-gcs-replay-progress")
+
+
 @pytest.fixture(scope="module")
 def sim_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A real ``rov-sim run`` of the 3-leg scenario, as a user makes one."""

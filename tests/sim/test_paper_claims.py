@@ -11,6 +11,9 @@ from autopilot.vocabulary.params import defaults
 from sim import runner, scenario
 from sim.metrics import summary
 
+#: One xdist worker runs this module: its module fixtures (the two simulated runs) are built once, not once per worker.
+pytestmark = pytest.mark.xdist_group("test-paper-claims")
+
 
 @pytest.fixture(scope="module")
 def tracking():
