@@ -300,7 +300,7 @@ def section_read(long_log: Path, index: Any, repeat: int) -> None:
     dec1, dec2, lp, lt, l1, lw = (rounds[k] for k in ("dec1", "dec2", "lp", "lt", "l1", "lw"))
     dec = min(dec1, dec2)
     print(f"   decompress all chunks (zstd + CRC): 1 thread {dec1:.2f} s, 2 threads {dec2:.2f} s")
-    print(f"   load_run, default (1 process for CDR): {lp:.2f} s = {lp / dec:.1f}x the best decompress "
+    print(f"   load_run, default (threads for CDR):   {lp:.2f} s = {lp / dec:.1f}x the best decompress "
           f"({lp / dec1:.1f}x the 1-thread one)")
     print(f"   load_run, 2 threads:                   {lt:.2f} s = {lt / dec:.1f}x ({lt / dec1:.1f}x)")
     print(f"   load_run, 1 process:                   {l1:.2f} s = {l1 / dec:.1f}x ({l1 / dec1:.1f}x)")

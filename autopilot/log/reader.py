@@ -396,6 +396,23 @@ def _default_workers(plan: _Plan) -> int:
     return available_cores() if compressed * share >= PARALLEL_MIN_BYTES else 1
 
 
+def _default_reading(plan: _Plan) -> tuple[int, str]:
+    """(workers, executor) for :func:`load_indexed` when the caller chose neither.
+
+    JSON: worker processes (:func:`_default_workers`). Mostly CDR: threads, one a core, when there
+    is enough to decode. zstd and the numpy copies release the GIL, so threads share the work
+    without the transfer that processes pay: for the hour of CDR log, two threads read it in
+    0.49 s (median of 4) against 0.67 s in one, and 0.62 s against 0.83 s beside another busy
+    process (this 2-core machine, the same rounds).
+    """
+    workers = _default_workers(plan)
+    if workers > 1:
+        return workers, "processes"
+    compressed = sum(c.compressed_size for c in plan.chunks)
+    cores = available_cores()
+    return (cores, "threads") if cores > 1 and compressed >= PARALLEL_MIN_BYTES else (1, "processes")
+
+
 def _batches(chunks: list[ChunkInfo], workers: int) -> list[list[ChunkInfo]]:
     total = sum(c.uncompressed_size for c in chunks)
     # Tasks of at most BATCH_BYTES, and at least 4 per worker so that the load evens out.
@@ -628,16 +645,17 @@ def check_file(path: str | os.PathLike[str]) -> None:
 
 
 def load_run(path: str | os.PathLike[str], topics: Iterable[str] | None = None, start: int | None = None,
-             end: int | None = None, *, workers: int | None = None, executor: str = "processes",
+             end: int | None = None, *, workers: int | None = None, executor: str | None = None,
              progress: Progress | None = None) -> Run:
     """Read a run's log; a truncated file yields every message before the cut (``Run.truncated``).
 
     ``topics``: the topics to decode (default: all); ``run.params``, ``run.missions`` and
     ``run.events`` are filled when ``/params``, ``/mission`` and ``/log`` are among them. ``start``,
-    ``end``: only messages with ``start <= log_time_ns < end``. ``workers``: processes decoding in
-    parallel (default: the available cores when there is more than ``PARALLEL_MIN_BYTES`` to decode,
-    else 1); ``executor="threads"`` uses threads instead (for measurement: JSON parsing holds the
-    GIL). ``progress(fraction)`` is called from the calling thread as batches complete.
+    ``end``: only messages with ``start <= log_time_ns < end``. ``workers``, ``executor``: how many
+    decode in parallel, and whether ``"processes"`` or ``"threads"`` (default, both unset: the
+    available cores when there is more than ``PARALLEL_MIN_BYTES`` to decode, else 1; processes for
+    JSON, whose parsing holds the GIL, threads for CDR; ``workers`` alone: processes).
+    ``progress(fraction)`` is called from the calling thread as batches complete.
     """
     p = Path(path)
     check_file(p)
@@ -657,7 +675,7 @@ def _discover(path: Path, index: LogIndex) -> list[str]:
 
 
 def load_indexed(path: Path, index: LogIndex, topics: Iterable[str] | None = None, start: int | None = None,
-                 end: int | None = None, *, workers: int | None = None, executor: str = "processes",
+                 end: int | None = None, *, workers: int | None = None, executor: str | None = None,
                  progress: Progress | None = None) -> Run:
     """:func:`load_run` on a file whose index is already read (the GCS keeps it open)."""
     errors: list[str] = []
@@ -666,8 +684,11 @@ def load_indexed(path: Path, index: LogIndex, topics: Iterable[str] | None = Non
         index._discovered = True  # type: ignore[attr-defined]
     selected = _select(topics)
     plan = _plan(index, selected, start, end)
-    if workers is None:
+    if workers is None and executor is None:
+        workers, executor = _default_reading(plan)
+    elif workers is None:
         workers = _default_workers(plan)
+    executor = executor or "processes"
     asm = _Assembler(plan, start, end)
     undecodable = 0
     for result in _run_batches(path, plan, start, end, workers, executor, progress):
