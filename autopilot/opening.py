@@ -40,16 +40,17 @@ def index_of(path: Path) -> LogIndex:
 
 
 def load_indexed(path: Path, index: LogIndex, topics: Sequence[str] | None,
-                 progress: Progress | None = None) -> Run:
+                 progress: Progress | None = None, workers: int | None = None) -> Run:
     """:func:`autopilot.log.reader.load_indexed`, a read error being a :class:`UsageError`."""
     from autopilot.log.reader import load_indexed as read
 
     try:
-        return read(path, index, topics, progress=progress)
+        return read(path, index, topics, progress=progress, workers=workers)
     except OSError as exc:
         raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
 
 
-def load(path: Path, topics: Sequence[str] | None = None, progress: Progress | None = None) -> Run:
+def load(path: Path, topics: Sequence[str] | None = None, progress: Progress | None = None,
+         workers: int | None = None) -> Run:
     """``load_run`` with the failures a user can cause turned into :class:`UsageError`."""
-    return load_indexed(path, index_of(path), topics, progress)
+    return load_indexed(path, index_of(path), topics, progress, workers)

@@ -200,7 +200,9 @@ def report(log: Path, out: Path | None, painter: ReportWorker) -> int:
 
     try:
         with TerminalProgress(f"reading {log.name}") as bar:
-            run = load(log, REPORT_TOPICS, progress=bar)
+            # One thread where the drawing process has the other core (threads beside it took turns
+            # with it: the report took longer); else the reader's default.
+            run = load(log, REPORT_TOPICS, progress=bar, workers=1 if painter.child is not None else None)
         rb = _rebuild(run)
     except UsageError as exc:
         print(f"rov-sim report: error: {exc}", file=sys.stderr)
