@@ -275,13 +275,7 @@ class Fig8:
         """
         if self._drawn != {0, 1, 2}:
             self.draw()
-        from matplotlib.image import imsave
-
-        path.parent.mkdir(parents=True, exist_ok=True)
-        # What savefig does after its draw (FigureCanvasAgg.print_png): the same file.
-        imsave(path, self._canvas.buffer_rgba(), format="png", origin="upper", dpi=DPI,
-               metadata=dict(self._metadata), pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
-        return path
+        return _write_png(self._canvas, path, self._metadata)
 
 
 def _is_background(pixels: np.ndarray) -> bool:
@@ -297,9 +291,19 @@ def _blank(pixels: np.ndarray, box: Any, margin: int = 2) -> bool:
     return _is_background(pixels[top:bottom, left:right])
 
 
-def _save(fig: Figure, path: Path, metadata: Mapping[str, str] | None = None) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
+    canvas = cast("FigureCanvasAgg", fig.canvas)
+    canvas.draw()
+    return _write_png(canvas, path, {})
+
+
+def _write_png(canvas: FigureCanvasAgg, path: Path, metadata: Mapping[str, str]) -> Path:
+    """The canvas as drawn, as a PNG file: what ``savefig`` writes after its own draw (``print_png``)."""
+    from matplotlib.image import imsave
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, metadata=dict(metadata or {}), pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    imsave(path, canvas.buffer_rgba(), format="png", origin="upper", dpi=DPI, metadata=dict(metadata),
+           pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return path
 
 
