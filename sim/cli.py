@@ -121,13 +121,12 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    command = argv is None  # the `rov-sim` process itself, not a caller in Python
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ("report", "export"):
         from sim import log_cli
 
         if argv[0] == "report":
-            return log_cli.report_main(argv[1:], command=command)
+            return log_cli.report_main(argv[1:])
         return log_cli.export_main(argv[1:])
     from sim import scenario as scenario_mod
 

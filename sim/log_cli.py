@@ -3,10 +3,9 @@
     rov-sim report LOG.mcap [--out DIR]   DIR/metrics.json and DIR/report.png, as ``rov-sim run`` writes them
     rov-sim export LOG.mcap --csv DIR     the signals as CSV, one file per topic (autopilot.log.export_csv)
 
-This module imports nothing heavy (no numpy, no log package): ``rov-sim report`` starts its drawing
-process (:mod:`sim.report_worker`) as soon as its arguments are read, so that the process imports
-matplotlib while this one imports the rest and reads the log. Exit status: 0 done, 2 bad input,
-1 when the outputs cannot be written; errors are one line on stderr.
+This module imports nothing heavy (no numpy, no log package) until its arguments are read, so
+that a usage error is answered at once. Exit status: 0 done, 2 bad input, 1 when the outputs
+cannot be written; errors are one line on stderr.
 """
 
 from __future__ import annotations
@@ -17,7 +16,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from autopilot.opening import UsageError, load
-from sim.report_worker import ReportWorker
 
 
 class _Parser(argparse.ArgumentParser):
@@ -25,15 +23,8 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def report_main(argv: Sequence[str] | None = None, *, command: bool = False) -> int:
-    """``rov-sim report LOG.mcap [--out DIR]``: metrics.json and report.png of a logged run.
-
-    The figure is drawn by a :class:`sim.report_worker.ReportWorker`, started before the log is
-    read so that matplotlib is imported on another core meanwhile (where one is free).
-    ``command``: this process is the command itself (``argv`` None, or ``rov-sim``'s own), so
-    that a figure drawn here may import matplotlib as lean as the drawing process does.
-    """
-    command = command or argv is None
+def report_main(argv: Sequence[str] | None = None) -> int:
+    """``rov-sim report LOG.mcap [--out DIR]``: metrics.json and report.png of a logged run."""
     p = _Parser(prog="rov-sim report", description="Metrics and figures of a run, from its MCAP log.")
     p.add_argument("log", type=Path, metavar="LOG.mcap")
     p.add_argument("--out", type=Path, metavar="DIR",
@@ -43,10 +34,9 @@ def report_main(argv: Sequence[str] | None = None, *, command: bool = False) -> 
     except UsageError as exc:
         print(f"rov-sim report: error: {exc}", file=sys.stderr)
         return 2
-    with ReportWorker.start(lean=command) as painter:
-        from sim import logtools  # (numpy, the log package: 0.3 s, while the drawing process starts)
+    from sim import logtools
 
-        return logtools.report(args.log, args.out, painter)
+    return logtools.report(args.log, args.out)
 
 
 def export_main(argv: Sequence[str] | None = None) -> int:

@@ -1,11 +1,10 @@
 """The simulator's outputs from any log: what ``rov-sim report`` computes (the command: :mod:`sim.log_cli`).
 
 The report rebuilds the run's trace (the fields of a :class:`sim.runner.Trace`) from the log and
-hands it to the simulator's own :func:`sim.metrics.compute` and Fig. 8 figure (:class:`sim.report.Fig8`),
+hands it to the simulator's own :func:`sim.metrics.compute` and Fig. 8 figure (:func:`sim.report.fig8`),
 so a report of a ``rov-sim run`` log is that run's report (the metrics equal its ``metrics.json``,
-``wall_s`` aside, and the PNG its ``report.png``, pixel for pixel). Where a core is free, the
-figure is drawn by a process started before the log is read (:mod:`sim.report_worker`), which
-imports matplotlib meanwhile; the simulator and the controller (scipy) are not imported at all.
+``wall_s`` aside, and the PNG its ``report.png``, pixel for pixel). The simulator, the controller
+(scipy) and matplotlib are not imported at all.
 From the log: time, reference and its rate, measured depth, volts, θ̂, σ̂, u_a, u_m, u_PID
 (``/controller/tick``); true depth and thruster forces (``/sitl/truth``); the trajectory
 (``/mission``, starting at the first tick's reference); the disturbance times (the simulator's
@@ -39,11 +38,10 @@ from autopilot.opening import UsageError, load
 from autopilot.vocabulary.params import CONTROLLER_CHOICES, defaults
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_MISSION, TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
 from sim import metrics as metrics_mod
-from sim.report import Curves
+from sim.report import Curves, fig8, save_fig8
 
 if TYPE_CHECKING:
     from autopilot.log import Run
-    from sim.report_worker import ReportWorker
     from sim.runner import RunResult
 
 
@@ -194,20 +192,17 @@ def result_from_log(run: Run) -> LogReport:
 
 # --- rov-sim report -----------------------------------------------------------------------------
 
-def report(log: Path, out: Path | None, painter: ReportWorker) -> int:
-    """Read ``log``, hand its curves to ``painter``, write ``out``/metrics.json and report.png: the exit status."""
+def report(log: Path, out: Path | None) -> int:
+    """Read ``log``, write ``out``/metrics.json and report.png: the exit status."""
     from autopilot.log.progress import TerminalProgress
 
     try:
         with TerminalProgress(f"reading {log.name}") as bar:
-            # One thread where the drawing process has the other core (threads beside it took turns
-            # with it: the report took longer); else the reader's default.
-            run = load(log, REPORT_TOPICS, progress=bar, workers=1 if painter.child is not None else None)
+            run = load(log, REPORT_TOPICS, progress=bar)
         rb = _rebuild(run)
     except UsageError as exc:
         print(f"rov-sim report: error: {exc}", file=sys.stderr)
         return 2
-    painter.curves(Curves.of(rb.trace), rb.controller, rb.events)  # drawn while the metrics are computed
     metrics = _metrics(run, rb)
     out = out if out is not None else log.with_name(f"{log.stem}-report")
     from sim.cli import _metrics_json, _metrics_lines, _write_json  # the same files and lines as `rov-sim run`
@@ -217,7 +212,7 @@ def report(log: Path, out: Path | None, painter: ReportWorker) -> int:
             raise NotADirectoryError(f"--out {out}: exists and is not a directory")
         out.mkdir(parents=True, exist_ok=True)
         _write_json(out / "metrics.json", _metrics_json(metrics))
-        png = painter.finish(_name(run), metrics, out / "report.png")
+        png = save_fig8(fig8(Curves.of(rb.trace), rb.controller, rb.events, _name(run), metrics), out / "report.png")
     except OSError as exc:
         print(f"rov-sim report: error: {exc}", file=sys.stderr)
         return 1
