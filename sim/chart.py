@@ -42,6 +42,8 @@ _EVENT: RGB = (153, 153, 153)  # "0.6"
 SCALE = 2
 #: matplotlib's dash patterns, in line widths: "--" and ":".
 _DASHES = {"dashed": (3.7, 1.6), "dotted": (1.0, 1.65)}
+#: Pixels: points farther out are drawn as if this far (see _polyline).
+_FAR = 1e6
 #: The pen of thin lines (see _polyline): offsets of one-pixel lines, in pixels before the reduction.
 _PEN = ((0, 0), (-1, 0), (1, 0), (0, -1), (0, 1))
 #: Tick spacing, as matplotlib's automatic one: at most 9 intervals across, labels about two
@@ -100,7 +102,7 @@ class Chart:
     dpi: int = 110
     margins: Margins = field(default_factory=Margins)
 
-    def boxes(self) -> list[tuple[float, float, float, float]]:
+    def boxes(self) -> list[tuple[int, int, int, int]]:
         """Each panel's plotting area in pixels: (left, top, right, bottom), top of the figure at 0."""
         w, h = self.size_px
         m = self.margins
@@ -110,7 +112,7 @@ class Chart:
         unit = (usable - gap * (len(heights) - 1)) / heights.sum() if len(heights) else 0.0
         boxes, y = [], (1.0 - m.top) * h
         for ph in heights:
-            boxes.append((m.left * w, y, m.right * w, y + ph * unit))
+            boxes.append((round(m.left * w), round(y), round(m.right * w), round(y + ph * unit)))
             y += ph * unit + gap
         return boxes
 
@@ -126,9 +128,10 @@ class Chart:
         """Where times ``t`` and values ``y`` of panel ``index`` are drawn (pixel columns, rows; floats)."""
         left, top, right, bottom = self.boxes()[index]
         (x0, x1), (y0, y1) = self.xlim(), self.ylim(self.panels[index])
-        px = left + _fraction(np.asarray(t, dtype=float), x0, x1) * (right - left)
-        fy = _fraction(np.asarray(y, dtype=float), y0, y1)
-        py = top + fy * (bottom - top) if self.panels[index].inverted else bottom - fy * (bottom - top)
+        with np.errstate(over="ignore", invalid="ignore"):  # (hostile values: far out, drawn as far as _FAR)
+            px = left + _fraction(np.asarray(t, dtype=float), x0, x1) * (right - left)
+            fy = _fraction(np.asarray(y, dtype=float), y0, y1)
+            py = top + fy * (bottom - top) if self.panels[index].inverted else bottom - fy * (bottom - top)
         return px, py
 
     def render(self) -> Image.Image:
@@ -139,22 +142,20 @@ class Chart:
         xticks = nice_ticks(*xlim, _X_INTERVALS_MAX)
         yticks = [nice_ticks(*self.ylim(p), _y_intervals(b[3] - b[1], self._pt(10))) for p, b in zip(
             self.panels, boxes, strict=True)]
-        big = Image.new("RGB", (w * SCALE, h * SCALE), "white")
-        draw = ImageDraw.Draw(big)
-        for i in range(len(self.panels)):
-            self._grid_and_lines(draw, i, xticks, yticks[i])
-        image = big.reduce(SCALE)
+        image = Image.new("RGB", (w, h), "white")
+        for i, box in enumerate(boxes):
+            image.paste(self._plot_area(i, xticks, yticks[i]).reduce(SCALE), box[:2])
         draw = ImageDraw.Draw(image, "RGBA")
         for i, (panel, box) in enumerate(zip(self.panels, boxes, strict=True)):
             self._frame(draw, image, i, box, xticks, yticks[i], last=i == len(self.panels) - 1)
             self._legend(draw, panel, box)
             if panel.title:
-                draw.text(((box[0] + box[2]) / 2, box[1] - self._pt(6)), panel.title, fill=BLACK,
+                draw.text(((box[0] + box[2]) / 2, box[1] - self._pt(6)), _printable(panel.title), fill=BLACK,
                           font=font(self._pt(panel.title_pt)), anchor="md")
         if self.xlabel and boxes:
             f = font(self._pt(10))
             bottom = boxes[-1][3] + self._pt(3.5 + 3.5) + _text_height(f)
-            draw.text(((boxes[-1][0] + boxes[-1][2]) / 2, bottom + self._pt(3.5)), self.xlabel, fill=BLACK,
+            draw.text(((boxes[-1][0] + boxes[-1][2]) / 2, bottom + self._pt(3.5)), _printable(self.xlabel), fill=BLACK,
                       font=f, anchor="ma")
         return image
 
@@ -173,25 +174,31 @@ class Chart:
     def _pt(self, points: float) -> float:
         return points * self.dpi / 72.0
 
-    def _grid_and_lines(self, draw: ImageDraw.ImageDraw, index: int, xticks: np.ndarray,
-                        yticks: np.ndarray) -> None:
+    def _plot_area(self, index: int, xticks: np.ndarray, yticks: np.ndarray) -> Image.Image:
+        """Panel ``index``'s plotting area, SCALE times larger: grid, lines, events (what falls outside is cut)."""
         panel = self.panels[index]
-        left, top, right, bottom = (v * SCALE for v in self.boxes()[index])
+        left, top, right, bottom = self.boxes()[index]
+        area = Image.new("RGB", ((right - left) * SCALE, (bottom - top) * SCALE), "white")
+        draw = ImageDraw.Draw(area)
+
+        def local(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            px, py = self.to_pixels(index, t, y)
+            return (px - left) * SCALE, (py - top) * SCALE
+
         grid = max(1, round(self._pt(0.8) * SCALE))
-        gx, _ = self.to_pixels(index, xticks, np.zeros_like(xticks))
-        _, gy = self.to_pixels(index, np.zeros_like(yticks), yticks)
-        for x in gx * SCALE:
-            draw.line([(x, top), (x, bottom)], fill=_GRID, width=grid)
-        for y in gy * SCALE:
-            draw.line([(left, y), (right, y)], fill=_GRID, width=grid)
+        gx, _ = local(xticks, np.zeros_like(xticks))
+        _, gy = local(np.zeros_like(yticks), yticks)
+        for x in gx:
+            draw.line([(x, 0), (x, area.height)], fill=_GRID, width=grid)
+        for y in gy:
+            draw.line([(0, y), (area.width, y)], fill=_GRID, width=grid)
         for line in panel.lines:
-            px, py = self.to_pixels(index, line.t, line.y)
-            _polyline(draw, px * SCALE, py * SCALE, line.color, self._pt(line.width_pt) * SCALE, line.style)
-        for t in panel.events:
-            ex, _ = self.to_pixels(index, np.array([t]), np.zeros(1))
-            if left <= ex[0] * SCALE <= right:
-                _polyline(draw, np.array([ex[0], ex[0]]) * SCALE, np.array([top, bottom]), _EVENT,
-                          self._pt(0.6) * SCALE, "dotted")
+            px, py = local(line.t, line.y)
+            _polyline(draw, px, py, line.color, self._pt(line.width_pt) * SCALE, line.style)
+        ex, _ = local(np.asarray(panel.events, dtype=float), np.zeros(len(panel.events)))
+        for x in ex[np.isfinite(ex)]:
+            _polyline(draw, np.array([x, x]), np.array([0.0, area.height]), _EVENT, self._pt(0.6) * SCALE, "dotted")
+        return area
 
     def _frame(self, draw: ImageDraw.ImageDraw, image: Image.Image, index: int,
                box: tuple[float, float, float, float], xticks: np.ndarray, yticks: np.ndarray,
@@ -213,10 +220,10 @@ class Chart:
             widest = max(widest, f.getlength(label))
         draw.rectangle([left, top, right, bottom], outline=BLACK, width=1)
         if panel.ylabel:
-            _vertical_text(image, panel.ylabel, f, right_x=left - tick - pad - widest - self._pt(4),
+            _vertical_text(image, _printable(panel.ylabel), f, right_x=left - tick - pad - widest - self._pt(4),
                            center_y=(top + bottom) / 2)
         if panel.corner_text:
-            draw.text((left + 0.005 * (right - left), bottom - 0.02 * (bottom - top)), panel.corner_text,
+            draw.text((left + 0.005 * (right - left), bottom - 0.02 * (bottom - top)), _printable(panel.corner_text),
                       fill=BLACK, font=font(self._pt(9)), anchor="ls")
 
     def _legend(self, draw: ImageDraw.ImageDraw, panel: Panel, box: tuple[float, float, float, float]) -> None:
@@ -227,18 +234,19 @@ class Chart:
         f = font(size)
         row = _text_height(f)
         handle, handle_pad, border, spacing, outside = 2.0 * size, 0.8 * size, 0.4 * size, 0.5 * size, 0.5 * size
-        width = 2 * border + handle + handle_pad + max(f.getlength(line.label or "") for line in entries)
+        labels = [_printable(line.label or "") for line in entries]
+        width = 2 * border + handle + handle_pad + max(f.getlength(label) for label in labels)
         height = 2 * border + len(entries) * row + (len(entries) - 1) * spacing
         x1 = box[2] - outside
         x0 = x1 - width
         y0 = box[1] + outside if panel.legend_at == "upper right" else box[3] - outside - height
         draw.rounded_rectangle([x0, y0, x1, y0 + height], radius=0.2 * size, fill=(255, 255, 255, 204),
                                outline=(204, 204, 204), width=1)
-        for k, line in enumerate(entries):
+        for k, (line, label) in enumerate(zip(entries, labels, strict=True)):
             cy = y0 + border + k * (row + spacing) + row / 2
             hx = np.array([x0 + border, x0 + border + handle])
             _polyline(draw, hx, np.array([cy, cy]), line.color, max(1.0, self._pt(line.width_pt)), line.style)
-            draw.text((x0 + border + handle + handle_pad, cy), line.label or "", fill=BLACK, font=f, anchor="lm")
+            draw.text((x0 + border + handle + handle_pad, cy), label, fill=BLACK, font=f, anchor="lm")
 
 
 def data_limits(arrays: Sequence[np.ndarray], margin: float = 0.05) -> tuple[float, float]:
@@ -256,11 +264,11 @@ def data_limits(arrays: Sequence[np.ndarray], margin: float = 0.05) -> tuple[flo
     if lo > hi:
         return 0.0, 1.0
     if hi - lo <= 1e-12 * max(abs(lo), abs(hi), 1e-300):
-        half = 0.05 * abs(lo) if lo != 0.0 else 0.05
+        half = 0.05 * abs(lo) if abs(lo) > 1e-300 else 0.05  # (5 % of a denormal is no width)
         lo, hi = lo - half, hi + half
     pad = margin * (hi / 2 - lo / 2) * 2 if math.isfinite(hi - lo) else math.inf
     lo, hi = lo - pad, hi + pad
-    big = np.finfo(float).max / 4  # (ticks and pixels are computed from these: keep their span finite)
+    big = np.finfo(float).max / 2  # (ticks and pixels are computed from these: keep their span finite)
     return max(lo, -big), min(hi, big)
 
 
@@ -286,7 +294,7 @@ def nice_ticks(lo: float, hi: float, intervals: int = 9) -> np.ndarray:
 
 
 def tick_labels(ticks: np.ndarray) -> list[str]:
-    """Labels of evenly spaced ticks, all with the same number of decimals, the fewest that tell them apart.
+    """Labels of evenly spaced ticks, all with the same number of decimals, the fewest that write them as they are.
 
     Minus signs are the typographic minus (as matplotlib draws them). Magnitudes from 10⁵ up and
     steps below 10⁻⁴ are written in powers of ten (``2.5e+07``).
@@ -296,9 +304,9 @@ def tick_labels(ticks: np.ndarray) -> list[str]:
     step = float(np.min(np.diff(ticks))) if len(ticks) > 1 else max(abs(float(ticks[0])), 1.0)
     biggest = float(np.max(np.abs(ticks)))
     if biggest >= 1e5 or step < 1e-4:
-        for digits in range(1, 17):
+        for digits in range(1, 18):  # the fewest significant digits that write each tick as it is
             labels = [f"{v:.{digits}g}" for v in ticks]
-            if len(set(labels)) == len(labels):
+            if all(abs(float(label) - v) <= step * 1e-3 for label, v in zip(labels, ticks, strict=True)):
                 break
     else:
         decimals = 0
@@ -331,6 +339,13 @@ def _dejavu() -> Path | None:
     return None
 
 
+def _printable(text: str, limit: int = 200) -> str:
+    """``text`` as drawn: characters that are not printable (controls, which the text layout
+    refuses) shown as U+FFFD, and at most ``limit`` characters (a scenario name comes from the log)."""
+    text = "".join(ch if ch.isprintable() else "\ufffd" for ch in text)
+    return text if len(text) <= limit else text[:limit - 1] + "…"
+
+
 def _text_height(f: ImageFont.FreeTypeFont | ImageFont.ImageFont) -> float:
     _, top, _, bottom = f.getbbox("0.9 Ag")
     return float(bottom - top)
@@ -353,7 +368,7 @@ def _y_intervals(height_px: float, label_px: float) -> int:
 
 def _fraction(v: np.ndarray, lo: float, hi: float) -> np.ndarray:
     # (halved first: the span of two huge values overflows, their halves' does not)
-    with np.errstate(over="ignore", invalid="ignore"):
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return (v / 2 - lo / 2) / (hi / 2 - lo / 2)
 
 
@@ -361,6 +376,8 @@ def _polyline(draw: ImageDraw.ImageDraw, x: np.ndarray, y: np.ndarray, color: RG
               style: str) -> None:
     """A line through the points, broken where a point is not finite, dashed or dotted as ``style`` says."""
     ok = np.isfinite(x) & np.isfinite(y)
+    # (far outside the picture, a point is as good as one a million pixels out: Pillow takes ints)
+    x, y = np.clip(x, -_FAR, _FAR), np.clip(y, -_FAR, _FAR)
     # Runs of finite points: each is drawn as one polyline (a lone point as a dot).
     edges = np.flatnonzero(np.diff(np.concatenate([[False], ok, [False]]).astype(np.int8)))
     w = max(1, round(width))

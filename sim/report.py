@@ -1,11 +1,9 @@
 """PNG reports in the style of the paper's Fig. 7 (depth vs reference) and Fig. 8 (depth, thrust, θ̂ σ̂).
 
-Fig. 8, the figure of one run (``rov-sim run``, ``rov-sim report``), is drawn by :mod:`sim.chart`
-(Pillow) from each line's :func:`envelope`: it costs about 0.1 s whatever the run's length,
-where matplotlib's import and first draw alone cost more than reading an hour of log
-(docs/logs.md). Fig. 7, the comparison of the three controllers (``rov-sim compare``, three
-simulated runs), is drawn with matplotlib (a :class:`~matplotlib.figure.Figure` on an Agg
-canvas, no pyplot), imported on first use.
+Fig. 8 is the figure of one run (``rov-sim run``, ``rov-sim report``), Fig. 7 the comparison of
+the three controllers (``rov-sim compare``). Both are drawn by :mod:`sim.chart` (Pillow) from each
+line's :func:`envelope`: about 0.2 s whatever the run's length, where matplotlib's import and
+first draw alone cost more than reading an hour of log (docs/logs.md, "The report's figure").
 """
 
 from __future__ import annotations
@@ -20,8 +18,6 @@ import numpy as np
 from sim import chart
 
 if TYPE_CHECKING:
-    from matplotlib.axes import Axes
-
     from sim.runner import RunResult
 
 _COLORS = {"pid": chart.GREEN, "l1": chart.BLUE, "extended": chart.RED}
@@ -31,6 +27,7 @@ _LABELS = {"pid": "PID", "l1": "ℒ₁", "extended": "extended ℒ₁ (+PID)"}
 DPI = 110
 FIG8_SIZE_PX = (1100, 990)
 _FIG8_MARGINS = chart.Margins(left=0.075, right=0.985, top=0.965, bottom=0.06, hspace=0.16)
+_FIG7_MARGINS = chart.Margins(left=0.075, right=0.985, top=0.955, bottom=0.075, hspace=0.12)
 #: Pixel columns of a Fig. 8 plotting area (about 1000).
 PLOT_COLUMNS = round(FIG8_SIZE_PX[0] * (_FIG8_MARGINS.right - _FIG8_MARGINS.left))
 #: Buckets per line for :func:`envelope`: two per pixel column.
@@ -103,22 +100,6 @@ class Curves:
         return cls({name: envelope(t, getattr(trace, name)) for _, name, *_ in _FIG8_LINES})
 
 
-def _mpl_color(controller: str) -> tuple[float, float, float]:
-    r, g, b = _COLORS[controller]
-    return r / 255.0, g / 255.0, b / 255.0
-
-
-def _depth_axis(ax: Axes) -> None:
-    ax.invert_yaxis()  # depth is positive down: deeper is lower on the page
-    ax.set_ylabel("depth z (m)")
-    ax.grid(True, alpha=0.3)
-
-
-def _mark_events(ax: Axes, events: Sequence[tuple[float, str]]) -> None:
-    for t, _label in events:
-        ax.axvline(t, color="0.6", lw=0.6, ls=":")
-
-
 def fig8_title(name: str, controller: str, metrics: Mapping[str, Any]) -> str:
     """Panel (a)'s title: the run, its controller and its metrics."""
     m, nan = metrics, float("nan")
@@ -171,33 +152,29 @@ def run_report(result: RunResult, path: Path) -> Path:
 
 
 def compare_report(results: Sequence[RunResult], path: Path) -> Path:
-    """Fig. 7 layout: every controller's depth over the desired trajectory, and the errors."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(10, 7.5), dpi=DPI)
-    FigureCanvasAgg(fig)
-    a, b = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    """Fig. 7 layout: every controller's depth over the desired trajectory (a), and its error (b)."""
     first = results[0]
-    assert first.trace is not None
-    a.plot(first.trace.t, first.trace.ref, "k--", lw=1.2, label="desired trajectory")
+    if first.trace is None:
+        raise ValueError("the run kept no trace (record=False)")
+    t = np.asarray(first.trace.t, dtype=np.float64)
+    depths = [chart.Line(*envelope(t, first.trace.ref), chart.BLACK, 1.2, "dashed", "desired trajectory")]
+    errors = []
     for res in results:
         tr = res.trace
-        assert tr is not None
+        if tr is None:
+            raise ValueError("the run kept no trace (record=False)")
         m = res.metrics
         label = (f"{_LABELS[res.controller]}: settling {m['settling_time_s']:.1f} s, "
                  f"ramps rms {m['rms_error_ramps_m'] * 100:.2f} cm, lag {m['lag_s']:.2f} s")
-        a.plot(tr.t, tr.depth, color=_mpl_color(res.controller), lw=1.1, label=label)
-        b.plot(tr.t, (tr.depth - tr.ref) * 100.0, color=_mpl_color(res.controller), lw=0.9)
-    _depth_axis(a)
-    _mark_events(a, first.events)
-    a.legend(loc="lower right", fontsize=8)
-    a.set_title(f"{first.scenario.name}: true depth of each controller and the desired trajectory", fontsize=10)
-    b.set_ylabel("error z − r (cm)")
-    b.set_xlabel("time (s)")
-    b.grid(True, alpha=0.3)
-    _mark_events(b, first.events)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
-    return path
+        tt = np.asarray(tr.t, dtype=np.float64)
+        depths.append(chart.Line(*envelope(tt, tr.depth), _COLORS[res.controller], 1.1, "solid", label))
+        errors.append(chart.Line(*envelope(tt, (np.asarray(tr.depth) - np.asarray(tr.ref)) * 100.0),
+                                 _COLORS[res.controller], 0.9))
+    times = [te for te, _ in first.events]
+    figure = chart.Chart(
+        panels=[chart.Panel(depths, "depth z (m)", inverted=True, legend_at="lower right", height=2.0,
+                            title=f"{first.scenario.name}: true depth of each controller and the desired trajectory",
+                            events=times),
+                chart.Panel(errors, "error z − r (cm)", events=times)],
+        xlabel="time (s)", size_px=(1100, 825), dpi=DPI, margins=_FIG7_MARGINS)
+    return figure.save(path, {"Title": figure.panels[0].title})
