@@ -242,9 +242,16 @@ def gcs(path: Path, seeks: int) -> dict[str, Any]:
 
 
 def command(args: list[str], root: Path | None = None) -> float:
-    env = ENV if root is None else {**ENV, "PYTHONPATH": str(root.resolve())}
+    """Seconds to run ``python ARGS`` from this tree, or from the source tree ``root``.
+
+    Run in ``root`` (or this tree): ``python -m`` puts the working directory first on the path,
+    ahead of PYTHONPATH, so a command run from here would import this tree's modules whatever
+    PYTHONPATH says.
+    """
+    root = (root or ROOT).resolve()
+    env = {**ENV, "PYTHONPATH": str(root)}
     t0 = time.perf_counter()
-    subprocess.run([PY, *args], env=env, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([PY, *args], env=env, cwd=root, check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
 
@@ -261,7 +268,7 @@ def main() -> int:
                          "(before/after; e.g. SRC made by `git archive COMMIT | tar -x -C SRC`)")
     args = ap.parse_args()
     seconds = 600.0 if args.quick else 3600.0
-    long_log, minute = make_logs(args.dir, seconds)
+    long_log, minute = make_logs(args.dir.resolve(), seconds)
     from autopilot.cores import available_cores
     from autopilot.log import load_run
     from autopilot.log.index import read_index
