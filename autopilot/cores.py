@@ -1,7 +1,6 @@
-"""The cores this process may run on: how many workers a log read or a drawing process can have.
+"""The cores this process may run on: how many workers or threads a log read can have.
 
-A module of its own, importing nothing, so that ``rov-sim report`` asks it before it imports numpy
-and the log package (sim/report_worker.py).
+A module of its own, importing nothing: the log reader and ``rov-autopilot replay`` both ask it.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 ``rov-autopilot replay`` and ``rov-sim report`` / ``export`` open logs the same way. No such file, a
 directory, a file that is not MCAP, a read error: each is a :class:`UsageError` (one line on
 stderr, exit status 2), never a traceback. The log package is imported on first use, not with this
-module, so that ``rov-sim report`` can start its drawing process first (sim/report_worker.py).
+module, so that a command answers a usage error before paying for it.
 """
 
 from __future__ import annotations

@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from sim import scenario as scenario_mod
 
 # sim.scenario (the plant, numpy) is imported by the commands that use it, not with this module:
-# `rov-sim report` starts its drawing process before anything heavy is imported (sim.log_cli).
+# `rov-sim report` and `export` need none of it (sim.log_cli).
 
 CONTROLLER_NAMES = ("pid", "l1", "extended")
 
