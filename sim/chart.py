@@ -1,4 +1,4 @@
-"""Stacked line charts of time series, drawn straight onto pixels with Pillow: the report's Fig. 8.
+"""Stacked line charts of time series, drawn straight onto pixels with Pillow: the report's Fig. 7 and Fig. 8.
 
 Why not matplotlib here: ``rov-sim report`` must cost little more than reading the log
 (issue 11: within 2× of ``load_run``), and matplotlib's import, first draw and PNG cost
@@ -10,7 +10,7 @@ vertical event markers, ticks at round numbers, a legend, titles. A line's pixel
 
 The style follows matplotlib's defaults (DejaVu Sans, the tab10 colours, 5 % margins around the
 data, ticks on 1-2-2.5-5 steps, light grid, legend box), so the report reads like the
-figures matplotlib draws elsewhere in the project (stability, identification, comparison).
+figures matplotlib draws elsewhere in the project (stability, identification, tuning).
 Lines are drawn at twice the resolution and reduced (antialiasing); text, frames and ticks at
 the final resolution. Pure: arrays in, an image out; no clock, no process.
 """
@@ -30,6 +30,7 @@ from PIL import Image, ImageDraw, ImageFont
 from PIL.PngImagePlugin import PngInfo
 
 RGB = tuple[int, int, int]
+Style = Literal["solid", "dashed", "dotted"]
 #: matplotlib's default colour cycle (tab10), the first four.
 BLUE: RGB = (31, 119, 180)
 ORANGE: RGB = (255, 127, 14)
@@ -59,7 +60,7 @@ class Line:
     y: np.ndarray
     color: RGB
     width_pt: float = 1.0
-    style: Literal["solid", "dashed", "dotted"] = "solid"
+    style: Style = "solid"
     label: str | None = None
 
 
@@ -196,15 +197,16 @@ class Chart:
             px, py = local(line.t, line.y)
             _polyline(draw, px, py, line.color, self._pt(line.width_pt) * SCALE, line.style)
         ex, _ = local(np.asarray(panel.events, dtype=float), np.zeros(len(panel.events)))
-        for x in ex[np.isfinite(ex)]:
+        # One marker a column (a log may hold any number of events: the drawing stays bounded).
+        for x in np.unique(np.round(ex[np.isfinite(ex) & (ex >= -1) & (ex <= area.width + 1)])):
             _polyline(draw, np.array([x, x]), np.array([0.0, area.height]), _EVENT, self._pt(0.6) * SCALE, "dotted")
         return area
 
     def _frame(self, draw: ImageDraw.ImageDraw, image: Image.Image, index: int,
-               box: tuple[float, float, float, float], xticks: np.ndarray, yticks: np.ndarray,
+               box: tuple[int, int, int, int], xticks: np.ndarray, yticks: np.ndarray,
                *, last: bool) -> None:
         panel = self.panels[index]
-        left, top, right, bottom = (round(v) for v in box)
+        left, top, right, bottom = box
         tick, pad = self._pt(3.5), self._pt(3.5)
         f = font(self._pt(10))
         gx, _ = self.to_pixels(index, xticks, np.zeros_like(xticks))
@@ -226,7 +228,7 @@ class Chart:
             draw.text((left + 0.005 * (right - left), bottom - 0.02 * (bottom - top)), _printable(panel.corner_text),
                       fill=BLACK, font=font(self._pt(9)), anchor="ls")
 
-    def _legend(self, draw: ImageDraw.ImageDraw, panel: Panel, box: tuple[float, float, float, float]) -> None:
+    def _legend(self, draw: ImageDraw.ImageDraw, panel: Panel, box: tuple[int, int, int, int]) -> None:
         entries = [line for line in panel.lines if line.label]
         if not entries:
             return
@@ -278,7 +280,7 @@ def nice_ticks(lo: float, hi: float, intervals: int = 9) -> np.ndarray:
     The smallest such step that fits, as matplotlib's ``MaxNLocator`` picks them (so an axis from
     −180 to 3780 s is marked every 500 s).
     """
-    if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+    if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(hi - lo)) or hi <= lo:
         return np.array([], dtype=float)
     intervals = max(1, intervals)
     raw = (hi - lo) / intervals

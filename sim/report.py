@@ -35,7 +35,7 @@ BUCKETS = 2 * PLOT_COLUMNS
 
 #: The Fig. 8 lines: (panel, trace field, label, colour, width in points, style). The controller's
 #: line takes its colour and label from the controller.
-_FIG8_LINES: tuple[tuple[int, str, str, chart.RGB, float, str], ...] = (
+_FIG8_LINES: tuple[tuple[int, str, str, chart.RGB, float, chart.Style], ...] = (
     (0, "ref", "desired trajectory", chart.BLACK, 1.2, "dashed"),
     (0, "depth", "{controller} (true depth)", chart.BLACK, 1.2, "solid"),
     (1, "thrust1", "thruster 1", chart.BLUE, 0.8, "solid"),
@@ -120,7 +120,7 @@ def fig8(curves: Curves, controller: str, events: Sequence[tuple[float, str]], n
         t, y = curves.lines[field_name]
         if field_name == "depth":
             color = _COLORS.get(controller, chart.BLACK)
-        lines[panel].append(chart.Line(t, y, color, width, style,  # type: ignore[arg-type]
+        lines[panel].append(chart.Line(t, y, color, width, style,
                                        label.format(controller=_LABELS.get(controller, controller))))
     times = [t for t, _ in events]
     return chart.Chart(
