@@ -6,7 +6,7 @@ The curves of a run (default: the one-hour log that ``bench/bench_logs.py`` gene
 ``rov-sim run step``) are thinned as the report thins them and saved; then, in fresh processes
 (a command pays the imports, as ``rov-sim report`` does), interleaved rounds of:
 
-- ``chart``: ``sim.report.fig8`` + ``save_fig8``, the report's own figure;
+- ``chart``: ``sim.report.fig8`` and its PNG, the report's own figure (as ``fig8_png`` draws it);
 - ``matplotlib``: the same three panels, lines, legends, labels and titles with matplotlib
   (``Figure`` on an Agg canvas, no pyplot, ``savefig`` at the same size and zlib level 1);
 - ``python``: a process that imports numpy and reads the curves, the part both share.

@@ -1,7 +1,7 @@
 """The simulator's outputs from any log: what ``rov-sim report`` computes (the command: :mod:`sim.log_cli`).
 
 The report rebuilds the run's trace (the fields of a :class:`sim.runner.Trace`) from the log and
-hands it to the simulator's own :func:`sim.metrics.compute` and Fig. 8 figure (:func:`sim.report.fig8`),
+hands it to the simulator's own :func:`sim.metrics.compute` and Fig. 8 figure (:func:`sim.report.fig8_png`),
 so a report of a ``rov-sim run`` log is that run's report (the metrics equal its ``metrics.json``,
 ``wall_s`` aside, and the PNG its ``report.png``, pixel for pixel). The simulator, the controller
 (scipy) and matplotlib are not imported at all.
@@ -38,7 +38,7 @@ from autopilot.opening import UsageError, load
 from autopilot.vocabulary.params import CONTROLLER_CHOICES, defaults
 from autopilot.vocabulary.topics import TOPIC_LOG, TOPIC_MISSION, TOPIC_PARAMS, TOPIC_TICK, TOPIC_TRUTH
 from sim import metrics as metrics_mod
-from sim.report import Curves, fig8, save_fig8
+from sim.report import fig8_png
 
 if TYPE_CHECKING:
     from autopilot.log import Run
@@ -212,7 +212,7 @@ def report(log: Path, out: Path | None) -> int:
             raise NotADirectoryError(f"--out {out}: exists and is not a directory")
         out.mkdir(parents=True, exist_ok=True)
         _write_json(out / "metrics.json", _metrics_json(metrics))
-        png = save_fig8(fig8(Curves.of(rb.trace), rb.controller, rb.events, _name(run), metrics), out / "report.png")
+        png = fig8_png(rb.trace, rb.controller, rb.events, _name(run), metrics, out / "report.png")
     except OSError as exc:
         print(f"rov-sim report: error: {exc}", file=sys.stderr)
         return 1

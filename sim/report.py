@@ -134,21 +134,23 @@ def fig8(curves: Curves, controller: str, events: Sequence[tuple[float, str]], n
         xlabel="time (s)", size_px=FIG8_SIZE_PX, dpi=DPI, margins=_FIG8_MARGINS)
 
 
-def save_fig8(figure: chart.Chart, path: Path) -> Path:
-    """The PNG file; its text chunks hold the titles (Title, Description), for tools."""
+def fig8_png(trace: Any, controller: str, events: Sequence[tuple[float, str]], name: str,
+             metrics: Mapping[str, Any], path: Path) -> Path:
+    """The Fig. 8 figure of a run's trace (a :class:`sim.runner.Trace`, or the same fields) as a PNG file.
+
+    The lines are drawn from their :func:`envelope` (an hour at 100 Hz is 360 000 points for a
+    thousand pixel columns); the metrics in the titles are computed on every tick. The PNG's text
+    chunks hold the titles (Title, Description), for tools.
+    """
+    figure = fig8(Curves.of(trace), controller, events, name, metrics)
     return figure.save(path, {"Title": figure.panels[0].title, "Description": figure.panels[1].title})
 
 
 def run_report(result: RunResult, path: Path) -> Path:
-    """The Fig. 8 figure of a run as a PNG file.
-
-    The lines are drawn from their :func:`envelope` (an hour at 100 Hz is 360 000 points for a
-    thousand pixel columns); the metrics in the titles are computed on every tick.
-    """
+    """The Fig. 8 figure of a simulated run as a PNG file (:func:`fig8_png`)."""
     if result.trace is None:
         raise ValueError("the run kept no trace (record=False)")
-    return save_fig8(fig8(Curves.of(result.trace), result.controller, result.events, result.scenario.name,
-                          result.metrics), path)
+    return fig8_png(result.trace, result.controller, result.events, result.scenario.name, result.metrics, path)
 
 
 def compare_report(results: Sequence[RunResult], path: Path) -> Path:
