@@ -236,7 +236,8 @@ class Chart:
         f = font(size)
         row = _text_height(f)
         handle, handle_pad, border, spacing, outside = 2.0 * size, 0.8 * size, 0.4 * size, 0.5 * size, 0.5 * size
-        labels = [_printable(line.label or "") for line in entries]
+        room = box[2] - box[0] - 2 * outside - 2 * border - handle - handle_pad  # (the legend stays in its panel)
+        labels = [_fitted(_printable(line.label or ""), f, room) for line in entries]
         width = 2 * border + handle + handle_pad + max(f.getlength(label) for label in labels)
         height = 2 * border + len(entries) * row + (len(entries) - 1) * spacing
         x1 = box[2] - outside
@@ -346,6 +347,13 @@ def _printable(text: str, limit: int = 200) -> str:
     refuses) shown as U+FFFD, and at most ``limit`` characters (a scenario name comes from the log)."""
     text = "".join(ch if ch.isprintable() else "\ufffd" for ch in text)
     return text if len(text) <= limit else text[:limit - 1] + "…"
+
+
+def _fitted(text: str, f: ImageFont.FreeTypeFont | ImageFont.ImageFont, width: float) -> str:
+    """``text``, shortened with "…" to at most ``width`` pixels (one character at the least)."""
+    while len(text) > 1 and f.getlength(text) > width:
+        text = text[:-2] + "…"
+    return text
 
 
 def _text_height(f: ImageFont.FreeTypeFont | ImageFont.ImageFont) -> float:

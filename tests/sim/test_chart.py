@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
@@ -126,6 +126,7 @@ _hostile = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
 @given(t=st.lists(_hostile, max_size=40), y=st.lists(_hostile, max_size=40),
        title=st.text(max_size=40), style=st.sampled_from(["solid", "dashed", "dotted"]),
        events=st.lists(_hostile, max_size=3))
+@example(t=[], y=[], title="0" * 17 + "<C%" + "\x1f" * 13, style="solid", events=[])  # (a legend wider than its panel)
 @settings(max_examples=150, deadline=None)
 def test_any_values_give_an_image_and_nothing_drawn_outside_the_panel(t: list[float], y: list[float], title: str,
                                                                      style: str, events: list[float]) -> None:
